@@ -537,26 +537,50 @@ pub(crate) fn clamp_unit(x: f64) -> Option<f64> {
 }
 
 /// The angle of a unit vector (sin, cos), in (−π, π]: `atan2(s, c)` for `s² + c² = 1` (to
-/// rounding), through whichever of asin / acos is well conditioned — about twice as fast as
-/// `atan2` and as accurate for such inputs. NaN in, NaN out.
+/// rounding), without a libm call. The vector is folded into the first octant, the half angle's
+/// tangent `t = min / (1 + max)` (≤ tan(π/8), well conditioned) goes through a degree-21 odd
+/// polynomial for `atan`, and the octant is unfolded. Absolute error ≤ 4e-16 rad for unit
+/// inputs (tested against `atan2`); NaN in, NaN out.
 #[inline]
 pub(crate) fn unit_angle(s: f64, c: f64) -> f64 {
-    if c.abs() >= s.abs() {
-        let a = s.asin();
-        if c >= 0.0 {
-            a
-        } else if s >= 0.0 {
-            PI - a
-        } else {
-            -PI - a
-        }
-    } else if c.abs() < s.abs() {
-        let a = c.acos();
-        if s >= 0.0 { a } else { -a }
-    } else {
-        f64::NAN
+    let (x, y) = (c.abs(), s.abs());
+    let swapped = y > x;
+    let (small, large) = if swapped { (x, y) } else { (y, x) };
+    let t = small / (1.0 + large);
+    // Estrin's scheme: a short dependency chain, so the calls of one solve overlap.
+    let k = &ATAN_POLY;
+    let u = t * t;
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let low = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
+    let mid = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
+    let high = (k[8] + k[9] * u) + k[10] * u2;
+    let p = low + mid * u4 + high * (u4 * u4);
+    let mut a = 2.0 * t * p;
+    if swapped {
+        a = FRAC_PI_2 - a;
     }
+    if c < 0.0 {
+        a = PI - a;
+    }
+    if s < 0.0 { -a } else { a }
 }
+
+/// `atan(t) / t` as a polynomial in `t²` on `0 ≤ t ≤ tan(π/8)`: a least-squares fit at 200
+/// Chebyshev nodes in 50-digit arithmetic (mpmath), max error 6e-17 in double evaluation.
+const ATAN_POLY: [f64; 11] = [
+    1.0,
+    -0.333_333_333_333_285_8,
+    0.199_999_999_988_820_76,
+    -0.142_857_141_829_785_65,
+    0.111_111_062_559_958_19,
+    -0.090_907_747_127_958_27,
+    0.076_899_751_285_696_65,
+    -0.066_404_108_115_352_68,
+    0.056_892_235_017_660_546,
+    -0.043_504_452_574_300_106,
+    0.021_163_217_481_242_648,
+];
 
 /// Wraps an angle to (−π, π] (fast path for the few-turn values the solvers produce).
 #[inline]
@@ -1095,6 +1119,17 @@ mod tests {
                 "{t}: {got} vs {}",
                 s.atan2(c)
             );
+        }
+        // Octant boundaries, where the folding switches branch.
+        for k in -8..=8 {
+            for d in [-1e-12, -1e-15, 0.0, 1e-15, 1e-12] {
+                let t = f64::from(k) * PI / 4.0 + d;
+                if t <= -PI || t > PI {
+                    continue;
+                }
+                let (s, c) = t.sin_cos();
+                assert!((unit_angle(s, c) - s.atan2(c)).abs() < 1e-15, "{t}");
+            }
         }
         assert_eq!(unit_angle(0.0, -1.0), PI);
         assert_eq!(unit_angle(-0.0, -1.0), PI);

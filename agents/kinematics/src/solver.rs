@@ -66,6 +66,9 @@ struct JointRange {
     continuous: bool,
     /// A range of a few turns: find the lowest equivalent by stepping, not dividing.
     walk: bool,
+    /// The range (with its tolerance) spans a turn or more: a value may have several
+    /// 2π-equivalents in it.
+    multi_turn: bool,
 }
 
 /// Wraps an angle to (−π, π].
@@ -165,6 +168,7 @@ impl IkSolver {
                 upper: j.limits.upper,
                 continuous: j.kind == JointKind::Continuous,
                 walk: lo > -4.0 * TAU && hi < 4.0 * TAU,
+                multi_turn: hi - lo >= TAU,
             };
         }
         Ok(IkSolver {
@@ -315,6 +319,10 @@ impl IkSolver {
 
     /// Appends every in-limit 2π-equivalent of one raw solution; returns the index (in `out`)
     /// and the largest single-joint move from `near` of the one nearest `near`, if any.
+    ///
+    /// Most joints of an industrial arm span less than a turn and have one option; the
+    /// combinations are built by copying the block of earlier joints' combinations once per
+    /// further option of each multi-turn joint (joint 1 varies fastest).
     #[inline]
     fn expand_equivalents(
         &self,
@@ -322,74 +330,72 @@ impl IkSolver {
         near: &[f64],
         out: &mut Vec<[f64; 6]>,
     ) -> Option<(usize, f64)> {
+        let mut first = [0.0f64; 6];
         let mut options = [[0.0f64; MAX_EQUIVALENTS]; 6];
-        let mut counts = [0usize; 6];
+        let mut counts = [1usize; 6];
         // Joints are independent, so the nearest combination takes each joint's nearest option.
-        let mut nearest_pick = [0usize; 6];
+        let mut nearest_at = out.len();
+        let mut stride = 1;
         let mut nearest_step: f64 = 0.0;
         for (i, j) in self.ranges.iter().enumerate() {
             // The closed forms return angles wrapped to (−π, π] already.
             let r = raw[i];
             if j.continuous {
-                options[i][0] = r;
-                counts[i] = 1;
-            } else {
-                // The lowest equivalent in range: by stepping for ranges of a few turns (no
-                // division on the hot path), by division for anything wider.
-                let mut v = if j.walk {
-                    let mut v = r;
-                    while v - TAU >= j.lo {
-                        v -= TAU;
-                    }
-                    while v < j.lo {
-                        v += TAU;
-                    }
-                    v
-                } else {
-                    r + ((j.lo - r) / TAU).ceil() * TAU
-                };
-                while v <= j.hi && counts[i] < MAX_EQUIVALENTS {
-                    options[i][counts[i]] = v.clamp(j.lower, j.upper);
-                    counts[i] += 1;
+                first[i] = r;
+                nearest_step = nearest_step.max((r - near[i]).abs());
+                continue;
+            }
+            // The lowest equivalent in range: by stepping for ranges of a few turns (no
+            // division on the hot path), by division for anything wider.
+            let mut v = if j.walk {
+                let mut v = r;
+                while v - TAU >= j.lo {
+                    v -= TAU;
+                }
+                while v < j.lo {
                     v += TAU;
                 }
-                if counts[i] == 0 {
-                    return None;
-                }
+                v
+            } else {
+                r + ((j.lo - r) / TAU).ceil() * TAU
+            };
+            if v > j.hi {
+                return None;
             }
+            let v0 = v.clamp(j.lower, j.upper);
+            first[i] = v0;
+            if !j.multi_turn {
+                nearest_step = nearest_step.max((v0 - near[i]).abs());
+                continue;
+            }
+            let o = &mut options[i];
+            let mut n = 0;
             let mut best = (0, f64::INFINITY);
-            for (k, v) in options[i][..counts[i]].iter().enumerate() {
-                let d = (v - near[i]).abs();
+            while v <= j.hi && n < MAX_EQUIVALENTS {
+                let c = v.clamp(j.lower, j.upper);
+                o[n] = c;
+                let d = (c - near[i]).abs();
                 if d < best.1 {
-                    best = (k, d);
+                    best = (n, d);
                 }
+                n += 1;
+                v += TAU;
             }
-            nearest_pick[i] = best.0;
+            counts[i] = n;
+            nearest_at += best.0 * stride;
+            stride *= n;
             nearest_step = nearest_step.max(best.1);
         }
-        // Every combination of the per-joint options (joint 1 fastest): the nearest
-        // combination's place follows from its per-joint picks.
-        let mut nearest_at = out.len();
-        let mut stride = 1;
+        let base = out.len();
+        out.reserve(stride);
+        out.push(first);
         for i in 0..6 {
-            nearest_at += nearest_pick[i] * stride;
-            stride *= counts[i];
-        }
-        let o = &options;
-        let [c0, c1, c2, c3, c4, c5] = counts;
-        out.reserve(c0 * c1 * c2 * c3 * c4 * c5);
-        for k5 in 0..c5 {
-            for k4 in 0..c4 {
-                for k3 in 0..c3 {
-                    for k2 in 0..c2 {
-                        for k1 in 0..c1 {
-                            for k0 in 0..c0 {
-                                out.push([
-                                    o[0][k0], o[1][k1], o[2][k2], o[3][k3], o[4][k4], o[5][k5],
-                                ]);
-                            }
-                        }
-                    }
+            let block = out.len() - base;
+            for &value in &options[i][1..counts[i]] {
+                let start = out.len();
+                out.extend_from_within(base..base + block);
+                for q in &mut out[start..] {
+                    q[i] = value;
                 }
             }
         }
