@@ -36,6 +36,8 @@ pub enum Command {
     Launch(LaunchArgs),
     /// Regenerate a run's report and figures from its recording (DIR/run.mcap).
     Report(ReportArgs),
+    /// Benchmarks that run real agent processes (latency, scale, soak).
+    Bench(BenchArgs),
 }
 
 /// `armada plan`.
@@ -147,6 +149,12 @@ pub struct AgentArgs {
     /// Test fault injection: publish a calibration with the base moved by this much, m.
     #[arg(long, value_name = "METRES", hide = true)]
     pub calibration_error: Option<f64>,
+    /// Benchmarks: write per-sample timing records (CSV) to FILE at exit.
+    #[arg(long, value_name = "FILE", hide = true)]
+    pub timing: Option<PathBuf>,
+    /// Benchmarks: stream without preview (every agent of the group must get it).
+    #[arg(long, hide = true)]
+    pub follow_latest: bool,
 }
 
 /// `armada disturb`.
@@ -209,4 +217,48 @@ pub struct ReportArgs {
     /// A directory written by `armada launch --out DIR`.
     #[arg(value_name = "DIR")]
     pub dir: PathBuf,
+}
+
+/// `armada bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Which benchmark.
+    #[command(subcommand)]
+    pub what: BenchCommand,
+}
+
+/// The benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// A master and N slave agents as processes on loopback: publish → slave latency, compute
+    /// time per sample, missed periods, timing-induced relative error, memory.
+    Latency(LatencyArgs),
+}
+
+/// `armada bench latency`.
+#[derive(Debug, Args)]
+pub struct LatencyArgs {
+    /// Number of slave agents (each its own process).
+    #[arg(long, default_value_t = 1)]
+    pub slaves: usize,
+    /// Control rate, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Length of the coordinated phase, s.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Preview: how many control periods ahead the master publishes each pose.
+    #[arg(long, value_name = "PERIODS", default_value_t = 10)]
+    pub preview: u32,
+    /// Stale-data deadline: periods a slave may go without its leader's pose before it faults.
+    #[arg(long, value_name = "PERIODS", default_value_t = 10)]
+    pub deadline: u32,
+    /// Stream without preview: slaves command the newest leader pose they have (the
+    /// comparison for the timing-induced relative error).
+    #[arg(long)]
+    pub follow_latest: bool,
+    /// Directory for the generated cell, timing records and bench.json (default:
+    /// runs/bench-latency-<N>x<HZ>hz).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }

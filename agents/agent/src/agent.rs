@@ -56,6 +56,12 @@ pub struct AgentConfig {
     pub crash_at: Option<f64>,
     /// Fault injection for tests: publish a calibration whose base is off by this much (m).
     pub calibration_error: Option<f64>,
+    /// Benchmarks: write per-sample timing records to this file at exit ([`crate::timing`]).
+    pub timing: Option<PathBuf>,
+    /// Benchmarks: streaming without preview, for comparison. The master publishes each pose
+    /// at its own execution time and slaves command the newest leader pose they have, however
+    /// old. Every agent of the group must be started with it.
+    pub follow_latest: bool,
 }
 
 impl AgentConfig {
@@ -72,6 +78,8 @@ impl AgentConfig {
             hang_at: None,
             crash_at: None,
             calibration_error: None,
+            timing: None,
+            follow_latest: false,
         }
     }
 }
@@ -112,8 +120,12 @@ pub struct RunReport {
     /// Apparent clock offset to peers, µs: receive time minus send stamp of measured samples
     /// (transport latency plus clock offset; on one host, latency alone).
     pub measured_sample_age_us: Option<Summary>,
-    /// Compute time per control period (coupling law, IK, checks), µs.
+    /// Time per control period spent on everything but waiting (coupling law, IK, checks,
+    /// driver, publishing), µs.
     pub compute_us: Option<Summary>,
+    /// Time per control period spent deriving the pose (coupling law) and solving and checking
+    /// its IK, µs.
+    pub solve_us: Option<Summary>,
     /// Packets that failed to decode or validate (counted and dropped).
     pub bad_packets: u64,
     /// Highest phase time reached, s.
@@ -274,6 +286,12 @@ struct Agent {
     published_until: Option<u64>,
     /// Jacobian storage for the measured twist, reused every period.
     jac: nalgebra::Matrix6xX<f64>,
+    /// Coupling law + IK + checks per period, µs.
+    solve_time: Samples,
+    /// Benchmarks: per-sample timing records.
+    timing: Option<crate::timing::TimingLog>,
+    /// Benchmarks: stream without preview (see [`AgentConfig::follow_latest`]).
+    follow_latest: bool,
 }
 
 fn calibration_of(cell: &Cell, i: usize, base_error: f64) -> Result<Calibration, AgentError> {
@@ -515,7 +533,11 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     };
     let relative = relative.or_else(|| setup.relative[me]);
     let period = cell.period;
-    let preview = cell.preview;
+    let preview = if cfg.follow_latest { 0 } else { cell.preview };
+    let timing = cfg.timing.as_ref().map(|p| {
+        let seconds = plan.times.last().copied().unwrap_or(0.0) + plan.approach + 10.0;
+        crate::timing::TimingLog::new(p, (seconds / period).ceil() as usize)
+    });
     let deadline = cell.deadline;
     let mut agent = Agent {
         me,
@@ -566,6 +588,9 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         last_calibration_query: None,
         published_until: None,
         jac: nalgebra::Matrix6xX::zeros(cell.arms[me].chain().dof()),
+        solve_time: Samples::default(),
+        timing,
+        follow_latest: cfg.follow_latest,
         cell,
     };
     Out::send(
@@ -595,10 +620,20 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         leader_sample_lead_us: agent.lead.summary(),
         measured_sample_age_us: agent.age.summary(),
         compute_us: agent.compute.summary(),
+        solve_us: agent.solve_time.summary(),
         bad_packets: bad.load(Ordering::Relaxed),
         phase: agent.phase,
     };
     let _ = session.close().wait();
+    if let Some(t) = &agent.timing {
+        t.write()?;
+        if t.dropped() > 0 {
+            tracing::warn!(
+                dropped = t.dropped(),
+                "timing records beyond the limit were dropped"
+            );
+        }
+    }
     Ok(report)
 }
 
@@ -820,6 +855,9 @@ impl Agent {
         };
         let (pose, twist) = self.master_tcp(t);
         let velocity = twist.map(|v| v * rate);
+        if let Some(log) = self.timing.as_mut() {
+            log.published(w, unix_nanos());
+        }
         self.send_pose(PoseSource::Planned, w, t, &pose, velocity);
     }
 
@@ -856,6 +894,9 @@ impl Agent {
     fn on_event(&mut self, ev: Event) {
         match ev {
             Event::LeaderPlanned(p, received) => {
+                if let Some(log) = self.timing.as_mut() {
+                    log.received(p.stamp.unix_nanos, received, unix_nanos());
+                }
                 let t = p.stamp.phase_time;
                 let Some(pose) = from_wire_pose(&p.pose) else {
                     self.bad.fetch_add(1, Ordering::Relaxed);
@@ -1432,10 +1473,13 @@ impl Agent {
                 self.plan_joints(t)
             };
         }
+        let solve_started = Instant::now();
         let (tcp, _) = self.master_tcp(t);
         let Some(q) = self.solve(&tcp, t) else {
             return self.prev_q.clone();
         };
+        self.solve_time
+            .push(solve_started.elapsed().as_secs_f64() * 1e6);
         self.apply_disturbance(&tcp, &q);
         q
     }
@@ -1466,6 +1510,13 @@ impl Agent {
 
     /// The leader's planned pose for execution time `w` (interpolated between samples).
     fn leader_at(&mut self, w: u64) -> Option<Timed> {
+        if self.follow_latest {
+            // Streaming without preview: the newest pose there is, however old.
+            while self.leader_planned.len() > 1 {
+                self.leader_planned.pop_front();
+            }
+            return self.leader_planned.back().copied().filter(|s| s.unix <= w);
+        }
         while self.leader_planned.len() > 2
             && self
                 .leader_planned
@@ -1545,6 +1596,10 @@ impl Agent {
         if t < 0.0 {
             return self.plan_joints(t);
         }
+        if let Some(log) = self.timing.as_mut() {
+            log.used(w, ls.unix, ls.phase);
+        }
+        let solve_started = Instant::now();
         let leader_tcp = match self.track {
             Track::Planned => ls.pose,
             Track::Measured => match self.leader_measured_at(w) {
@@ -1564,6 +1619,8 @@ impl Agent {
         let Some(q) = self.solve(&target, t) else {
             return self.prev_q.clone();
         };
+        self.solve_time
+            .push(solve_started.elapsed().as_secs_f64() * 1e6);
         if self.track == Track::Measured {
             self.send_pose(PoseSource::Planned, w, t, &target, [0.0; 6]);
         }

@@ -47,6 +47,14 @@ pub enum AgentError {
         /// How long, s.
         seconds: f64,
     },
+    /// A file the agent reads or writes (timing records) failed.
+    #[error("{path}: {detail}")]
+    Io {
+        /// The file (with `:line` where one is known).
+        path: String,
+        /// What went wrong.
+        detail: String,
+    },
     /// The arm faulted (the group holds); the run ends with this error.
     #[error("arm `{arm}` faulted ({code}): {reason}")]
     Faulted {

@@ -10,6 +10,7 @@
 //!   noise) in-tree; real drivers implement the same trait.
 //! - [`Schedule`]: the group's time law at run time (hold brakes it along the path, resume
 //!   restarts it, a speed request caps it).
+//! - [`timing`]: per-sample publish / receive / use records for benchmarks.
 //! - [`Monitor`]: watches a cell's traffic and sends group commands (the launcher's and the
 //!   tests' view of a run).
 //!
@@ -39,6 +40,7 @@ mod monitor;
 mod schedule;
 mod session;
 mod stats;
+pub mod timing;
 mod wire;
 
 pub use agent::{AgentConfig, BRAKE_TIME, Outcome, RunReport, run};

@@ -37,6 +37,8 @@ pub fn run(args: &AgentArgs) -> anyhow::Result<()> {
     cfg.hang_at = args.hang_at;
     cfg.crash_at = args.crash_at;
     cfg.calibration_error = args.calibration_error;
+    cfg.timing = args.timing.clone();
+    cfg.follow_latest = args.follow_latest;
     let stop = AtomicBool::new(false);
     let report = armada_agent::run(&cfg, &stop)?;
     println!("{}", serde_json::to_string(&report)?);

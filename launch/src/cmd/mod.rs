@@ -1,6 +1,7 @@
 //! Subcommand implementations.
 
 pub(crate) mod agent;
+mod bench;
 pub(crate) mod calibrate;
 mod kinematics;
 pub(crate) mod launch;
@@ -20,5 +21,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Disturb(args) => agent::disturb(&args),
         Command::Launch(args) => launch::launch(&args),
         Command::Report(args) => launch::report(&args),
+        Command::Bench(args) => bench::run(&args),
     }
 }
