@@ -6,4 +6,5 @@ mod cli_basics;
 mod cli_calibrate;
 mod cli_kinematics;
 mod cli_plan;
+mod hostile;
 mod launch;
