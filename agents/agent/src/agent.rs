@@ -132,6 +132,9 @@ pub struct RunReport {
     pub phase: f64,
 }
 
+/// When each peer's joint stream last arrived (wall-clock ns), by arm id.
+type JointsSeen = Arc<std::sync::Mutex<HashMap<String, u64>>>;
+
 /// Something a Zenoh callback hands to the control loop.
 #[derive(Debug)]
 enum Event {
@@ -139,7 +142,6 @@ enum Event {
     LeaderMeasured(PoseSample, u64),
     Command(GroupCommand),
     Status(ArmStatus),
-    Joints(ArmId, u64),
     Speed(SpeedRequest),
     Alive(String, bool),
     Calibration(Calibration),
@@ -264,7 +266,7 @@ struct Agent {
     alive: HashSet<String>,
     ever_alive: HashSet<String>,
     statuses: HashMap<String, ArmState>,
-    joints_seen: HashMap<String, u64>,
+    joints_seen: JointsSeen,
     calibrations: HashMap<String, u64>,
     expected_calibration: HashMap<String, u64>,
     disturbance: Option<(u64, [f64; 3], f64)>,
@@ -448,16 +450,38 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
             _ => None,
         },
     )?);
+    // Master: when each peer's joint stream last arrived. Written by the callback itself, read
+    // by the staleness check: N arms at the control rate must not wake the control loop N
+    // times a period.
+    let joints_seen: JointsSeen = Arc::new(std::sync::Mutex::new(HashMap::new()));
     if leader.is_none() {
-        subs.push(sub(
-            key::all_arms(&cell_name, Stream::Joints),
-            tx.clone(),
-            bad.clone(),
-            |m, r| match m {
-                Message::JointSample(j) => Some(Event::Joints(j.arm, r)),
-                _ => None,
-            },
-        )?);
+        let seen = joints_seen.clone();
+        let bad_joints = bad.clone();
+        subs.push(
+            session
+                .declare_subscriber(key::all_arms(&cell_name, Stream::Joints))
+                .callback(move |sample| {
+                    let received = unix_nanos();
+                    match armada_protocol::decode(&sample.payload().to_bytes()) {
+                        Ok(Message::JointSample(j)) => {
+                            if let Ok(mut m) = seen.lock() {
+                                match m.get_mut(j.arm.as_str()) {
+                                    Some(t) => *t = received,
+                                    None => {
+                                        m.insert(j.arm.as_str().to_string(), received);
+                                    }
+                                }
+                            }
+                        }
+                        Ok(_) => {}
+                        Err(_) => {
+                            bad_joints.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                })
+                .wait()
+                .map_err(zenoh_err("declaring a subscriber"))?,
+        );
         subs.push(sub(
             key::all_arms(&cell_name, Stream::Speed),
             tx.clone(),
@@ -572,7 +596,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         alive: HashSet::new(),
         ever_alive: HashSet::new(),
         statuses: HashMap::new(),
-        joints_seen: HashMap::new(),
+        joints_seen,
         calibrations: HashMap::new(),
         expected_calibration,
         disturbance: None,
@@ -963,9 +987,6 @@ impl Agent {
                     }
                 }
                 self.statuses.insert(arm, s.state);
-            }
-            Event::Joints(arm, received) => {
-                self.joints_seen.insert(arm.as_str().to_string(), received);
             }
             Event::Speed(s) => {
                 if self.is_master() && s.factor < self.speed_cap {
@@ -1364,14 +1385,17 @@ impl Agent {
         // Peer state streams are telemetry, not the control path: allow twice the deadline.
         let limit = f64::from(2 * self.deadline + 2) * self.period;
         let mut stale = None;
-        for a in &self.cell.arms {
-            if a.id == self.cell.arms[self.me].id {
-                continue;
-            }
-            match self.joints_seen.get(&a.id) {
-                Some(t) if seconds_between(*t, unix_nanos()) > limit => stale = Some(a.id.clone()),
-                None => stale = Some(a.id.clone()),
-                _ => {}
+        let now = unix_nanos();
+        if let Ok(seen) = self.joints_seen.lock() {
+            for a in &self.cell.arms {
+                if a.id == self.cell.arms[self.me].id {
+                    continue;
+                }
+                match seen.get(&a.id) {
+                    Some(t) if seconds_between(*t, now) > limit => stale = Some(a.id.clone()),
+                    None => stale = Some(a.id.clone()),
+                    _ => {}
+                }
             }
         }
         if let Some(arm) = stale {
