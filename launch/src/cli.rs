@@ -257,6 +257,9 @@ pub struct LatencyArgs {
     /// comparison for the timing-induced relative error).
     #[arg(long)]
     pub follow_latest: bool,
+    /// A Zenoh JSON5 configuration every agent of the bench uses (e.g. transport tuning).
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
     /// Directory for the generated cell, timing records and bench.json (default:
     /// runs/bench-latency-<N>x<HZ>hz).
     #[arg(long, value_name = "DIR")]

@@ -1100,6 +1100,9 @@ impl Agent {
     }
 }
 
+/// Shortest interval between two `joints` samples of an agent, s (250 Hz).
+pub const JOINTS_PERIOD: f64 = 0.004;
+
 /// Time a full stop from rate 1 (or a restart to it) takes, s.
 pub const BRAKE_TIME: f64 = 0.3;
 
@@ -1360,6 +1363,12 @@ impl Agent {
                 &tcp,
                 [lin.x, lin.y, lin.z, w.x, w.y, w.z],
             );
+        }
+        // Joint telemetry at most every JOINTS_PERIOD (every period at 200 Hz, every fourth
+        // at 1 kHz): it is telemetry and the master's liveness signal, not the control path.
+        let every = ((JOINTS_PERIOD / self.period).round() as u64).max(1);
+        if !self.ticks.is_multiple_of(every) {
+            return;
         }
         let Ok(id) = ArmId::new(self.arm_id().to_string()) else {
             return;

@@ -43,7 +43,7 @@ mod stats;
 pub mod timing;
 mod wire;
 
-pub use agent::{AgentConfig, BRAKE_TIME, Outcome, RunReport, run};
+pub use agent::{AgentConfig, BRAKE_TIME, JOINTS_PERIOD, Outcome, RunReport, run};
 pub use clock::unix_nanos;
 pub use driver::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 pub use error::AgentError;

@@ -212,6 +212,9 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
         if a.follow_latest {
             cmd.arg("--follow-latest");
         }
+        if let Some(z) = &a.zenoh_config {
+            cmd.arg("--zenoh-config").arg(z);
+        }
         let child = cmd
             .spawn()
             .with_context(|| format!("starting the agent of {}", arm.id))?;
