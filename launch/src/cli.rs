@@ -257,6 +257,10 @@ pub struct LatencyArgs {
     /// comparison for the timing-induced relative error).
     #[arg(long)]
     pub follow_latest: bool,
+    /// Run every agent under SCHED_FIFO at this priority (`chrt -f`, Linux, needs
+    /// CAP_SYS_NICE), as a control process runs in production.
+    #[arg(long, value_name = "1-99")]
+    pub rt_priority: Option<u8>,
     /// A Zenoh JSON5 configuration every agent of the bench uses (e.g. transport tuning).
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,

@@ -123,6 +123,7 @@ fn rss_kib(pid: u32) -> Option<u64> {
 #[derive(Debug, serde::Serialize)]
 struct Figures {
     slaves: usize,
+    rt_priority: Option<u8>,
     rate_hz: f64,
     seconds: f64,
     preview_periods: u32,
@@ -191,8 +192,20 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
     let endpoint = free_loopback_endpoint()?;
     let mut agents: Vec<Agent> = Vec::new();
+    if let Some(p) = a.rt_priority
+        && !(1..=99).contains(&p)
+    {
+        return Err(input(format!("--rt-priority: {p} must be 1..=99")));
+    }
     for (i, arm) in cell.arms.iter().enumerate() {
-        let mut cmd = Process::new(&exe);
+        let mut cmd = match a.rt_priority {
+            Some(p) => {
+                let mut c = Process::new("chrt");
+                c.args(["-f", &p.to_string()]).arg(&exe);
+                c
+            }
+            None => Process::new(&exe),
+        };
         cmd.arg("agent")
             .arg("--cell")
             .arg(&cell_path)
@@ -417,6 +430,7 @@ fn analyse(
         .collect();
     Ok(Figures {
         slaves: a.slaves,
+        rt_priority: a.rt_priority,
         rate_hz: a.rate,
         seconds: a.seconds,
         preview_periods: if a.follow_latest { 0 } else { cell.preview },
