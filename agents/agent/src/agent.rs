@@ -529,7 +529,20 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     let home = cell.arms[me].home.clone();
     let driver: Box<dyn ArmDriver> = Box::new(SimServo::new(&home, cfg.servo.clone()));
     let (plan, setup, fault) = match preflight {
-        Ok((p, s)) => (p, s, None),
+        Ok((mut p, s)) => {
+            // Preflight needed every arm's path; running needs only this arm's joints. Keep
+            // memory per agent independent of the group's size (a 10-minute 1 kHz plan of
+            // four arms is ~0.5 GB in full).
+            for (i, a) in p.arms.iter_mut().enumerate() {
+                a.tcp = Vec::new();
+                a.world = Vec::new();
+                a.relative_error = Vec::new();
+                if i != me {
+                    a.joints = Vec::new();
+                }
+            }
+            (p, s, None)
+        }
         Err(e) => {
             let empty = Plan {
                 times: vec![0.0],

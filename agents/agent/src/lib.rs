@@ -50,5 +50,5 @@ pub use error::AgentError;
 pub use monitor::{Log, Monitor, Received};
 pub use schedule::Schedule;
 pub use session::{ZenohOptions, free_loopback_endpoint};
-pub use stats::{Samples, Summary};
+pub use stats::{MAX_SAMPLES, RESERVOIR, Samples, Summary};
 pub use wire::{from_wire_pose, to_wire_pose};

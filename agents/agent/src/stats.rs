@@ -1,10 +1,19 @@
 //! Small running statistics for what an agent reports: sample ages, clock offsets, compute time.
 
-/// Collects values (bounded count) and reports percentiles.
-#[derive(Debug, Clone, Default)]
+/// Collects values in bounded memory and reports percentiles.
+///
+/// Count, min and max are exact. Percentiles are exact up to the capacity; beyond it the kept
+/// values are a uniform random sample of all of them (reservoir sampling, seeded), so a
+/// 10-minute 1 kHz run keeps 64 Ki values per series instead of 600 000 and an agent's memory
+/// stops growing once its reservoirs are full (their storage is touched up front).
+#[derive(Debug, Clone)]
 pub struct Samples {
     values: Vec<f64>,
-    dropped: u64,
+    seen: u64,
+    min: f64,
+    max: f64,
+    capacity: usize,
+    rng: u64,
 }
 
 /// Percentiles of a [`Samples`] set.
@@ -22,30 +31,80 @@ pub struct Summary {
     pub max: f64,
 }
 
-/// Most values kept (older ones beyond this are counted, not stored).
-pub const MAX_SAMPLES: usize = 2_000_000;
+/// Values an agent's series keeps ([`Samples::default`]).
+pub const RESERVOIR: usize = 1 << 16;
+
+/// Values [`Samples::exact`] keeps before it too samples (benchmark aggregation).
+pub const MAX_SAMPLES: usize = 4_000_000;
+
+impl Default for Samples {
+    fn default() -> Self {
+        Samples::with_capacity(RESERVOIR)
+    }
+}
 
 impl Samples {
+    /// A set keeping up to `capacity` values exactly (storage reserved on the first push).
+    pub fn with_capacity(capacity: usize) -> Samples {
+        Samples {
+            values: Vec::new(),
+            seen: 0,
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            capacity: capacity.max(1),
+            rng: 0x9E37_79B9_7F4A_7C15,
+        }
+    }
+
+    /// A set that keeps up to [`MAX_SAMPLES`] values (exact percentiles for benchmarks).
+    pub fn exact() -> Samples {
+        Samples::with_capacity(MAX_SAMPLES)
+    }
+
     /// Adds a value (ignored if not finite).
     pub fn push(&mut self, v: f64) {
         if !v.is_finite() {
             return;
         }
-        if self.values.len() < MAX_SAMPLES {
+        self.seen += 1;
+        self.min = self.min.min(v);
+        self.max = self.max.max(v);
+        if self.values.len() < self.capacity {
+            if self.values.capacity() == 0 && self.capacity <= RESERVOIR {
+                // Touch the whole reservoir now: no growth (or page faults) later.
+                self.values.resize(self.capacity, 0.0);
+                self.values.clear();
+            }
             self.values.push(v);
-        } else {
-            self.dropped += 1;
+            return;
+        }
+        // Algorithm R: keep the new value with probability capacity / seen.
+        let j = self.next_random() % self.seen;
+        if let Ok(j) = usize::try_from(j)
+            && j < self.capacity
+        {
+            self.values[j] = v;
         }
     }
 
-    /// Number of values kept.
+    /// xorshift64*: a small deterministic generator for the reservoir.
+    fn next_random(&mut self) -> u64 {
+        let mut x = self.rng;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.rng = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+
+    /// Number of values pushed.
     pub fn len(&self) -> usize {
-        self.values.len()
+        usize::try_from(self.seen).unwrap_or(usize::MAX)
     }
 
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
-        self.values.is_empty()
+        self.seen == 0
     }
 
     /// Percentiles, or `None` without values.
@@ -57,11 +116,11 @@ impl Samples {
         v.sort_by(f64::total_cmp);
         let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
         Some(Summary {
-            count: v.len(),
-            min: v[0],
+            count: self.len(),
+            min: self.min,
             p50: at(0.5),
             p99: at(0.99),
-            max: v[v.len() - 1],
+            max: self.max,
         })
     }
 }
@@ -83,5 +142,19 @@ mod tests {
             (m.count, m.min, m.p50, m.p99, m.max),
             (101, 0.0, 50.0, 99.0, 100.0)
         );
+    }
+
+    #[test]
+    fn beyond_the_capacity_the_reservoir_is_a_fair_sample() {
+        let mut s = Samples::with_capacity(1000);
+        for i in 0..100_000 {
+            s.push(f64::from(i));
+        }
+        let m = s.summary().unwrap();
+        assert_eq!((m.count, m.min, m.max), (100_000, 0.0, 99_999.0));
+        // 1000 uniform draws: the median within a few percent of the true one.
+        assert!((m.p50 - 50_000.0).abs() < 5_000.0, "{m:?}");
+        assert!(m.p99 > 95_000.0, "{m:?}");
+        assert_eq!(s.values.len(), 1000);
     }
 }

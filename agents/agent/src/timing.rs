@@ -35,9 +35,9 @@ impl TimingLog {
         let capacity = capacity.min(MAX_RECORDS);
         TimingLog {
             path: path.into(),
-            published: Vec::with_capacity(capacity),
-            received: Vec::with_capacity(capacity),
-            used: Vec::with_capacity(capacity),
+            published: resident(capacity),
+            received: resident(capacity),
+            used: resident(capacity),
             dropped: 0,
         }
     }
@@ -96,6 +96,16 @@ impl TimingLog {
         }
         w.flush().map_err(io)
     }
+}
+
+/// An empty vector whose storage is already touched: no page faults on the control path, and
+/// a process's resident memory does not grow as the log fills (soak runs measure the agent).
+fn resident<T: Default + Clone>(capacity: usize) -> Vec<T> {
+    // Written element by element (`vec![0; n]` would map zero pages without touching them).
+    let mut v = Vec::with_capacity(capacity);
+    v.resize(capacity, T::default());
+    v.clear();
+    v
 }
 
 /// Records read back from a timing file.

@@ -354,11 +354,11 @@ fn analyse(
             .published
             .into_iter()
             .collect();
-    let mut cb = Samples::default();
-    let mut lp = Samples::default();
-    let mut ready = Samples::default();
-    let mut pos = Samples::default();
-    let mut rot = Samples::default();
+    let mut cb = Samples::exact();
+    let mut lp = Samples::exact();
+    let mut ready = Samples::exact();
+    let mut pos = Samples::exact();
+    let mut rot = Samples::exact();
     let mut late = 0;
     let mut solve_worst = None;
     let mut compute_worst = None;
@@ -422,7 +422,13 @@ fn analyse(
     let rss = agents
         .iter()
         .map(|ag| {
-            let first = ag.rss_kib.first().copied().unwrap_or(0);
+            // Baseline once running (past start-up and preflight): 30 s in for long runs.
+            let skip = match ag.rss_kib.len() {
+                n if n > 120 => 30,
+                n if n > 30 => 10,
+                _ => 0,
+            };
+            let first = ag.rss_kib.get(skip).copied().unwrap_or(0);
             let last = ag.rss_kib.last().copied().unwrap_or(0);
             let max = ag.rss_kib.iter().copied().max().unwrap_or(0);
             (ag.arm.clone(), first, last, max)
