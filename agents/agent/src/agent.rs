@@ -1193,7 +1193,10 @@ impl Agent {
             if next + 10 * period_ns < now {
                 // Far behind (the process was stopped): skip ahead instead of bursting.
                 let skipped = (now - next) / period_ns;
-                self.missed += skipped;
+                // Only periods of the run count as missed (not waiting for the start).
+                if self.start_at.is_some_and(|s| next >= s) {
+                    self.missed += skipped;
+                }
                 next += skipped * period_ns;
             }
 
