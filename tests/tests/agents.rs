@@ -426,6 +426,29 @@ fn a_hung_agent_and_a_wrong_calibration_each_hold_the_group_with_the_reason() {
         m.with_log(|l| l.alive.contains("north")),
         "north should still be alive (hung, not dead)"
     );
+    // The faulted master still publishes its braking window; a slave braking on its own plan
+    // publishes only that plan's pose, not also poses derived from the master's samples.
+    std::thread::sleep(Duration::from_millis(600));
+    m.with_log(|l| {
+        for arm in ["east", "south"] {
+            let held_at = l
+                .statuses(arm)
+                .into_iter()
+                .find(|(_, s)| matches!(s, ArmState::Holding { .. } | ArmState::Fault { .. }))
+                .map(|(t, _)| t)
+                .unwrap();
+            let mut versions: BTreeMap<u64, PoseSample> = BTreeMap::new();
+            for (_, p) in l.poses(arm, PoseSource::Planned) {
+                if p.stamp.unix_nanos < held_at + 100_000_000 {
+                    continue;
+                }
+                if let Some(v) = versions.insert(p.stamp.unix_nanos, p.clone()) {
+                    assert_eq!(v.pose, p.pose, "{arm}: two poses for one execution time");
+                }
+            }
+            assert!(versions.len() > 50, "{arm}: {} samples", versions.len());
+        }
+    });
     shutdown(&m, procs);
 
     // A wrong calibration: the master refuses to start and says which arm disagrees.

@@ -884,8 +884,9 @@ impl Agent {
                 while self.leader_planned.len() > 4096 {
                     self.leader_planned.pop_front();
                 }
-                // Pass our own derived pose on at once (chains keep their preview).
-                if self.track == Track::Planned && !self.hung {
+                // Pass our own derived pose on at once (chains keep their preview), unless we
+                // brake on our own plan: then `slave_tick` publishes that plan's pose instead.
+                if self.track == Track::Planned && !self.hung && self.local_brake.is_none() {
                     self.publish_derived(&timed);
                 }
             }
@@ -1127,12 +1128,19 @@ impl Agent {
                 && self.fault.is_none()
                 && launched.elapsed() > cfg.start_timeout
             {
+                // Name each arm that is not ready, and why if it faulted (a peer that
+                // refused to start, e.g. on a calibration mismatch, says so in its status).
                 let missing: Vec<String> = self
                     .cell
                     .arms
                     .iter()
                     .filter(|a| !matches!(self.statuses.get(&a.id), Some(ArmState::Ready)))
-                    .map(|a| a.id.clone())
+                    .map(|a| match self.statuses.get(&a.id) {
+                        Some(ArmState::Fault { code, reason }) => {
+                            format!("{} ({}: {reason})", a.id, code.as_str())
+                        }
+                        _ => a.id.clone(),
+                    })
                     .collect();
                 self.raise(
                     FaultCode::LostPeer,
