@@ -36,6 +36,9 @@ pub enum Command {
     Launch(LaunchArgs),
     /// Regenerate a run's report and figures from its recording (DIR/run.mcap).
     Report(ReportArgs),
+    /// Send a group command (hold, resume, shutdown) to a running cell.
+    #[command(name = "command")]
+    Group(crate::cmd::command::CommandArgs),
 }
 
 /// `armada plan`.

@@ -468,3 +468,56 @@ fn a_hung_agent_and_a_wrong_calibration_each_hold_the_group_with_the_reason() {
     assert!(!started, "the group started despite the mismatch");
     shutdown(&m, procs);
 }
+
+#[test]
+fn armada_command_holds_and_resumes_a_running_group() {
+    let _serial = serial();
+    let path = "launch/cells/paper-circle.toml";
+    let c = cell(path);
+    let m = hub(&c);
+    let hub = m.endpoint().unwrap().to_string();
+    let procs: Vec<Process> = c
+        .arms
+        .iter()
+        .map(|a| Process::agent(path, &a.id, &hub, &["--until", "1.5"]).unwrap())
+        .collect();
+    // Connected to the hub only, the command meets the agents by gossip and talks to them.
+    let command = |args: &[&str]| {
+        let mut a = vec!["command"];
+        a.extend_from_slice(args);
+        a.extend(["--cell", path, "--connect", hub.as_str()]);
+        let out = armada_e2e::run_armada(&a, RUN).unwrap();
+        assert_eq!(out.code(), Some(0), "{out:?}");
+        assert!(out.stdout.contains("reached: r2, r1"), "{}", out.stdout);
+    };
+    wait_running_past(&m, &c, 0.3);
+    command(&["hold", "--reason", "tea break"]);
+    m.wait_until(Duration::from_secs(2), "both hold", |l| {
+        c.arms.iter().all(|a| {
+            matches!(l.status(&a.id), Some((_, ArmState::Holding { reason })) if reason == "tea break")
+        })
+    })
+    .unwrap_or_else(|e| panic!("{e}: {}", states(&m, &c)));
+    std::thread::sleep(Duration::from_millis(800));
+    let (a, b) = m.with_log(|l| {
+        let p = l.poses("r2", PoseSource::Measured);
+        (
+            p[p.len() - 40].1.stamp.phase_time,
+            p[p.len() - 1].1.stamp.phase_time,
+        )
+    });
+    assert_eq!(a, b, "the master moved while holding");
+    command(&["resume"]);
+    m.wait_until(RUN, "both finished", |l| all_in(l, &c, "finished"))
+        .unwrap_or_else(|e| panic!("{e}: {}", states(&m, &c)));
+    command(&["shutdown"]);
+    for p in procs {
+        let (code, out) = p.finish(Duration::from_secs(20));
+        assert_eq!(code, Some(0), "{out}");
+    }
+    // Nobody in reach: an error, not a silent success.
+    let out = armada_e2e::run_armada(&["command", "resume", "--cell", path, "--wait", "0.3"], RUN)
+        .unwrap();
+    assert_eq!(out.code(), Some(1), "{out:?}");
+    assert!(out.stderr.contains("no agent"), "{}", out.stderr);
+}
