@@ -9,6 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+pub mod netns;
+
 /// What one bounded run of the `armada` binary produced.
 #[derive(Debug)]
 pub struct Output {
@@ -77,8 +79,21 @@ pub fn armada_bin() -> PathBuf {
 /// Standard input is closed. Output is read after the process ends, so keep it small (the
 /// commands tested here print at most a few kilobytes; larger results go to files).
 pub fn run_armada(args: &[&str], timeout: Duration) -> std::io::Result<Output> {
-    let mut child = Command::new(armada_bin())
-        .args(args)
+    let mut cmd = Command::new(armada_bin());
+    cmd.args(args);
+    run_bounded(cmd, timeout)
+}
+
+/// Runs `armada ARGS...` inside the network namespace `ns` (`ip netns exec NS armada ARGS...`,
+/// needs root), from the workspace root, killing it after `timeout`; otherwise as [`run_armada`].
+pub fn run_armada_in(ns: &str, args: &[&str], timeout: Duration) -> std::io::Result<Output> {
+    let mut cmd = Command::new("ip");
+    cmd.args(["netns", "exec", ns]).arg(armada_bin()).args(args);
+    run_bounded(cmd, timeout)
+}
+
+fn run_bounded(mut cmd: Command, timeout: Duration) -> std::io::Result<Output> {
+    let mut child = cmd
         .current_dir(workspace_root())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -124,12 +139,25 @@ impl Process {
     /// Starts `armada ARGS...` from the workspace root; stdout is piped, stderr inherited.
     pub fn spawn(name: &str, args: &[&str]) -> std::io::Result<Process> {
         let mut cmd = Command::new(armada_bin());
+        cmd.args(args);
+        Process::start(name, cmd)
+    }
+
+    /// Starts `armada ARGS...` inside the network namespace `ns` (`ip netns exec NS armada
+    /// ARGS...`, needs root); otherwise as [`Process::spawn`]. `ip netns exec` replaces itself
+    /// with `armada`, so [`Process::kill`] kills the agent itself.
+    pub fn spawn_in(ns: &str, name: &str, args: &[&str]) -> std::io::Result<Process> {
+        let mut cmd = Command::new("ip");
+        cmd.args(["netns", "exec", ns]).arg(armada_bin()).args(args);
+        Process::start(name, cmd)
+    }
+
+    fn start(name: &str, mut cmd: Command) -> std::io::Result<Process> {
         if std::env::var_os("ARMADA_LOG").is_none() {
             // Faults are the point of many tests: keep their logs to errors.
             cmd.env("ARMADA_LOG", "error");
         }
         let child = cmd
-            .args(args)
             .current_dir(workspace_root())
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
