@@ -38,6 +38,9 @@ pub enum Command {
     Report(ReportArgs),
     /// Benchmarks that run real agent processes (latency, scale, soak).
     Bench(BenchArgs),
+    /// Send a group command (hold, resume, shutdown) to a running cell.
+    #[command(name = "command")]
+    Group(crate::cmd::command::CommandArgs),
 }
 
 /// `armada plan`.

@@ -8,3 +8,4 @@ mod cli_kinematics;
 mod cli_plan;
 mod hostile;
 mod launch;
+mod netns;

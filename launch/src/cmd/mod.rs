@@ -3,6 +3,7 @@
 pub(crate) mod agent;
 mod bench;
 pub(crate) mod calibrate;
+pub(crate) mod command;
 mod kinematics;
 pub(crate) mod launch;
 pub(crate) mod parse;
@@ -22,5 +23,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Launch(args) => launch::launch(&args),
         Command::Report(args) => launch::report(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Group(args) => command::run(&args),
     }
 }
