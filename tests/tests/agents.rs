@@ -346,6 +346,23 @@ fn killing_a_slave_or_the_master_holds_the_group() {
         "braked over {}",
         stopped.0 - phase_after
     );
+    // The master's own arm braked along that path too (it faulted with `peer_exited`): it
+    // stands where its plan is at the phase it stopped at, as the slaves do, not where it was
+    // when the fault came.
+    let plan = armada_motion::plan(&c).unwrap();
+    let k = ((stopped.0 - plan.times[0]) / c.period).round() as usize;
+    let planned_q = &plan.arms[0].joints[k.min(plan.times.len() - 1)];
+    let measured_q = m.with_log(|l| l.joints("m").last().unwrap().1.positions.clone());
+    let gap = planned_q
+        .iter()
+        .zip(&measured_q)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f64, f64::max);
+    assert!(
+        gap < 2e-4,
+        "master stands {gap} rad off its plan at phase {}",
+        stopped.0
+    );
     // Resume is refused while an arm is missing.
     m.send(Command::Resume).unwrap();
     std::thread::sleep(Duration::from_millis(300));

@@ -1524,11 +1524,10 @@ impl Agent {
         }
         self.published_until = Some(ahead);
         if t < 0.0 || self.fault.is_some() {
-            return if self.fault.is_some() {
-                self.prev_q.clone()
-            } else {
-                self.plan_joints(t)
-            };
+            // Approach, or a fault: follow the preflighted plan along the (braking) schedule,
+            // the same path the published samples describe and the followers brake along, so
+            // a coupled load is not strained by a master standing still under braking slaves.
+            return self.plan_joints(t);
         }
         let solve_started = Instant::now();
         let (tcp, _) = self.master_tcp(t);
