@@ -35,6 +35,14 @@ struct CellFile {
     deadline: Option<Spanned<u32>>,
     #[serde(default)]
     arm: Vec<Spanned<ArmFile>>,
+    security: Option<Spanned<SecurityFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SecurityFile {
+    tls: Spanned<bool>,
+    certs: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -84,6 +92,46 @@ pub enum Track {
     Planned,
     /// The leader's measured pose: follows disturbances of the leader.
     Measured,
+}
+
+/// The identity (certificate common name) of the operator-side processes of a secured cell:
+/// the launcher's hub, `armada disturb`, a test's monitor. It starts with `_`, so it can never
+/// be an arm id.
+pub const LAUNCHER_IDENTITY: &str = "_launcher";
+
+/// The cell's `[security]` section: whether its sessions use mutually authenticated TLS with
+/// access control, and where the certificates are.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Security {
+    /// `tls`: sessions use TLS with client certificates and the cell's access-control rules.
+    pub tls: bool,
+    /// `certs`: the directory `armada certs` writes and the sessions read (relative paths are
+    /// resolved against the cell file's directory; default `certs/<cell name>` next to it).
+    pub certs: PathBuf,
+    /// 1-based line of the `[security]` table, when the cell has one.
+    pub line: Option<usize>,
+}
+
+impl Security {
+    /// The development CA's certificate, `<certs>/ca.pem` (every session's root of trust).
+    pub fn ca_certificate(&self) -> PathBuf {
+        self.certs.join("ca.pem")
+    }
+
+    /// The development CA's private key, `<certs>/ca.key`.
+    pub fn ca_key(&self) -> PathBuf {
+        self.certs.join("ca.key")
+    }
+
+    /// The certificate of `identity` (an arm id or [`LAUNCHER_IDENTITY`]), `<certs>/<id>.pem`.
+    pub fn certificate(&self, identity: &str) -> PathBuf {
+        self.certs.join(format!("{identity}.pem"))
+    }
+
+    /// The private key of `identity`, `<certs>/<id>.key`.
+    pub fn key(&self, identity: &str) -> PathBuf {
+        self.certs.join(format!("{identity}.key"))
+    }
 }
 
 /// What an arm does in the group.
@@ -170,6 +218,8 @@ pub struct Cell {
     pub master: usize,
     /// Arm indices with every leader before its followers (the master first).
     pub order: Vec<usize>,
+    /// The `[security]` section (TLS off, default certificate directory, when absent).
+    pub security: Security,
 }
 
 impl Cell {
@@ -205,6 +255,16 @@ impl Cell {
     /// Index of the arm with id `id`.
     pub fn index_of(&self, id: &str) -> Option<usize> {
         self.arms.iter().position(|a| a.id == id)
+    }
+
+    /// Every identity that may join the cell when its security is on: each arm id, then
+    /// [`LAUNCHER_IDENTITY`].
+    pub fn identities(&self) -> Vec<String> {
+        self.arms
+            .iter()
+            .map(|a| a.id.clone())
+            .chain(std::iter::once(LAUNCHER_IDENTITY.to_string()))
+            .collect()
     }
 }
 
@@ -562,6 +622,7 @@ impl Resolver<'_> {
             ));
         };
         let order = self.topological_order(&arms, master)?;
+        let security = self.security(file.security.as_ref(), &name, dir)?;
         Ok(Cell {
             name,
             file: self.path.to_path_buf(),
@@ -572,6 +633,40 @@ impl Resolver<'_> {
             arms,
             master,
             order,
+            security,
+        })
+    }
+
+    fn security(
+        &self,
+        section: Option<&Spanned<SecurityFile>>,
+        name: &str,
+        dir: &Path,
+    ) -> Result<Security, MotionError> {
+        let Some(section) = section else {
+            return Ok(Security {
+                tls: false,
+                certs: dir.join("certs").join(name),
+                line: None,
+            });
+        };
+        let s = section.get_ref();
+        let certs = match &s.certs {
+            Some(c) if c.get_ref().trim().is_empty() => {
+                return Err(self.err(
+                    Some(c.span().start),
+                    "security.certs",
+                    "must name a directory",
+                ));
+            }
+            Some(c) if Path::new(c.get_ref()).is_absolute() => PathBuf::from(c.get_ref()),
+            Some(c) => dir.join(c.get_ref()),
+            None => dir.join("certs").join(name),
+        };
+        Ok(Security {
+            tls: *s.tls.get_ref(),
+            certs,
+            line: Some(self.line(section.span().start)),
         })
     }
 

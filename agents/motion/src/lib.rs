@@ -35,6 +35,6 @@ pub mod plan;
 pub mod pose;
 pub mod trajectory;
 
-pub use cell::{Arm, Cell, Role, Track};
+pub use cell::{Arm, Cell, LAUNCHER_IDENTITY, Role, Security, Track};
 pub use error::{LimitKind, MotionError};
 pub use plan::{ArmPlan, ArmSummary, Plan, plan, plan_with};

@@ -227,3 +227,73 @@ fn measured_matrix_is_reorthonormalised() {
     assert!((r.determinant() - 1.0).abs() < 1e-12);
     assert!((cell.arms[0].base.translation.x - 0.88661).abs() < 1e-12);
 }
+
+#[test]
+fn security_section_is_optional_and_resolves_its_directory() {
+    // No section: TLS off, the default directory next to the cell file.
+    let cell = load("plain", &arm("a", TASK)).unwrap();
+    assert!(!cell.security.tls);
+    assert_eq!(cell.security.line, None);
+    let dir = cell.file.parent().unwrap().to_path_buf();
+    assert_eq!(cell.security.certs, dir.join("certs").join("plain"));
+    assert_eq!(cell.identities(), vec!["a".to_string(), "_launcher".into()]);
+
+    // On, default directory; the file names follow from it.
+    let body = format!("{}\n[security]\ntls = true\n", arm("a", TASK));
+    let cell = load("secure", &body).unwrap();
+    assert!(cell.security.tls);
+    assert_eq!(cell.security.line, Some(10));
+    let dir = cell.file.parent().unwrap().to_path_buf();
+    let certs = dir.join("certs").join("secure");
+    assert_eq!(cell.security.ca_certificate(), certs.join("ca.pem"));
+    assert_eq!(cell.security.certificate("a"), certs.join("a.pem"));
+    assert_eq!(cell.security.key("_launcher"), certs.join("_launcher.key"));
+
+    // A relative directory is relative to the cell file; an absolute one is kept.
+    let body = format!(
+        "{}\n[security]\ntls = false\ncerts = \"pki/here\"\n",
+        arm("a", TASK)
+    );
+    let cell = load("relative", &body).unwrap();
+    let dir = cell.file.parent().unwrap().to_path_buf();
+    assert!(!cell.security.tls);
+    assert_eq!(cell.security.certs, dir.join("pki/here"));
+    let body = format!(
+        "{}\n[security]\ntls = true\ncerts = \"/etc/armada/pki\"\n",
+        arm("a", TASK)
+    );
+    let cell = load("absolute", &body).unwrap();
+    assert_eq!(
+        cell.security.certs,
+        std::path::PathBuf::from("/etc/armada/pki")
+    );
+}
+
+#[test]
+fn security_section_errors_name_line_and_key() {
+    // An unknown key in the table.
+    let body = format!("{}\n[security]\ntls = true\nmtls = true\n", arm("a", TASK));
+    match load("sec-typo", &body) {
+        Err(e @ MotionError::CellSyntax { line: 12, .. }) => {
+            assert!(e.to_string().contains("mtls"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // `tls` is required and must be a boolean.
+    let body = format!("{}\n[security]\ncerts = \"x\"\n", arm("a", TASK));
+    match load("sec-missing", &body) {
+        Err(e @ MotionError::CellSyntax { .. }) => {
+            assert!(e.to_string().contains("tls"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let body = format!("{}\n[security]\ntls = \"yes\"\n", arm("a", TASK));
+    match load("sec-type", &body) {
+        Err(MotionError::CellSyntax { line, .. }) => assert_eq!(line, 11),
+        other => panic!("{other:?}"),
+    }
+    // An empty directory name.
+    let body = format!("{}\n[security]\ntls = true\ncerts = \"\"\n", arm("a", TASK));
+    let (line, key, _) = invalid("sec-empty", &body);
+    assert_eq!((line, key.as_str()), (Some(12), "security.certs"));
+}
