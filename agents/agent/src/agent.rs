@@ -28,6 +28,7 @@ use crate::clock::{add_seconds, seconds_between, unix_nanos};
 use crate::driver::{ArmDriver, SimServo, SimServoConfig};
 use crate::error::{AgentError, zenoh_err};
 use crate::schedule::Schedule;
+use crate::security::SessionSecurity;
 use crate::session::ZenohOptions;
 use crate::stats::{Samples, Summary};
 use crate::wire::{from_wire_pose, to_wire_pose};
@@ -39,7 +40,8 @@ pub struct AgentConfig {
     pub cell: PathBuf,
     /// The arm of the cell this agent runs.
     pub arm: String,
-    /// Zenoh options.
+    /// Zenoh options. Their `security` is filled in from the cell (this arm's identity) when it
+    /// is `None` and the cell's security is on.
     pub zenoh: ZenohOptions,
     /// The simulated servo's settings.
     pub servo: SimServoConfig,
@@ -308,7 +310,12 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     };
     let cell_name = CellName::new(cell.name.clone())?;
     let id = ArmId::new(cell.arms[me].id.clone())?;
-    let session = cfg.zenoh.open()?;
+    // A secured cell: this arm's certificate and the cell's access control.
+    let mut zenoh = cfg.zenoh.clone();
+    if zenoh.security.is_none() {
+        zenoh.security = SessionSecurity::of_cell(&cell, &cell.arms[me].id)?;
+    }
+    let session = zenoh.open()?;
 
     // Preflight of the whole group's derived path (each agent checks it itself).
     let preflight = plan_with(&cell, cfg.until).and_then(|p| Ok((p, Setup::new(&cell)?)));

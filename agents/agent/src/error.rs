@@ -39,6 +39,69 @@ pub enum AgentError {
         /// What is wrong.
         detail: String,
     },
+    /// A session identity that is neither an arm of the cell nor the launcher.
+    #[error("identity `{identity}` is not in cell {cell}; identities are: {}", .identities.join(", "))]
+    UnknownIdentity {
+        /// The identity asked for.
+        identity: String,
+        /// The cell file.
+        cell: String,
+        /// The identities the cell has (its arm ids and the launcher's).
+        identities: Vec<String>,
+    },
+    /// A certificate or key of a secured cell is missing or unusable.
+    #[error(
+        "{}: {detail} (the cell's security is on; `armada certs CELL` writes the development certificates)",
+        .path.display()
+    )]
+    Certificate {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        detail: String,
+    },
+    /// Writing the development certificates would replace existing files.
+    #[error("refusing to overwrite {}; `armada certs --force` replaces them", .paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))]
+    CertificatesExist {
+        /// The files that are already there.
+        paths: Vec<std::path::PathBuf>,
+    },
+    /// A certificate could not be generated (an unusable subject name, a signing failure).
+    #[error("cannot make the certificate of `{identity}`: {detail}")]
+    CertificateGeneration {
+        /// The identity (common name) being certified, or `CA`.
+        identity: String,
+        /// What the certificate library said.
+        detail: String,
+    },
+    /// A name to certify is neither an IP address nor a DNS name.
+    #[error("`{name}` cannot be a certificate's subject alternative name: {detail}")]
+    CertificateName {
+        /// The name given.
+        name: String,
+        /// What is wrong with it.
+        detail: &'static str,
+    },
+    /// A file could not be written.
+    #[error("cannot write {}: {source}", .path.display())]
+    Write {
+        /// The file or directory.
+        path: std::path::PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A plain endpoint was given for a cell whose security is on.
+    #[error(
+        "zenoh option {option}: `{endpoint}` is not a tls/ endpoint, and cell {cell} has its security on"
+    )]
+    NotTls {
+        /// The option (`--listen`, `--connect`).
+        option: &'static str,
+        /// The endpoint given.
+        endpoint: String,
+        /// The cell's name.
+        cell: String,
+    },
     /// Waiting for something took longer than allowed.
     #[error("timed out after {seconds} s waiting for {what}")]
     Timeout {

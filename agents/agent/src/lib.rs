@@ -12,6 +12,8 @@
 //!   restarts it, a speed request caps it).
 //! - [`Monitor`]: watches a cell's traffic and sends group commands (the launcher's and the
 //!   tests' view of a run).
+//! - [`ZenohOptions`], [`SessionSecurity`]: how every armada process opens its session; a cell
+//!   with `[security] tls = true` gets mutual TLS and access control (`docs/SECURITY.md`).
 //!
 //! ```no_run
 //! use std::sync::atomic::AtomicBool;
@@ -37,6 +39,7 @@ mod driver;
 mod error;
 mod monitor;
 mod schedule;
+mod security;
 mod session;
 mod stats;
 mod wire;
@@ -47,6 +50,7 @@ pub use driver::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 pub use error::AgentError;
 pub use monitor::{Log, Monitor, Received};
 pub use schedule::Schedule;
-pub use session::{ZenohOptions, free_loopback_endpoint};
+pub use security::{DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates};
+pub use session::{ZenohOptions, free_loopback_endpoint, free_loopback_tls_endpoint};
 pub use stats::{Samples, Summary};
 pub use wire::{from_wire_pose, to_wire_pose};

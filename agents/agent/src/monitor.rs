@@ -14,7 +14,8 @@ use zenoh::Wait;
 
 use crate::clock::unix_nanos;
 use crate::error::{AgentError, zenoh_err};
-use crate::session::{ZenohOptions, free_loopback_endpoint};
+use crate::security::SessionSecurity;
+use crate::session::{ZenohOptions, free_loopback_endpoint, free_loopback_tls_endpoint};
 
 /// One message as the monitor received it.
 #[derive(Debug, Clone)]
@@ -102,8 +103,23 @@ impl Monitor {
     /// A monitor that is also the hub: it listens on a free loopback port, which agents
     /// `--connect` to (see [`Monitor::endpoint`]).
     pub fn hub(cell: &str) -> Result<Monitor, AgentError> {
-        let endpoint = free_loopback_endpoint()?;
-        let mut m = Monitor::open(cell, &ZenohOptions::listening(endpoint.clone()))?;
+        Monitor::hub_with(cell, None)
+    }
+
+    /// A hub with the given security: with `Some`, it listens on a free loopback `tls/`
+    /// endpoint and presents that identity's certificate (for the launcher,
+    /// `SessionSecurity::of_cell(&cell, LAUNCHER_IDENTITY)`).
+    pub fn hub_with(cell: &str, security: Option<SessionSecurity>) -> Result<Monitor, AgentError> {
+        let endpoint = if security.is_some() {
+            free_loopback_tls_endpoint()?
+        } else {
+            free_loopback_endpoint()?
+        };
+        let options = ZenohOptions {
+            security,
+            ..ZenohOptions::listening(endpoint.clone())
+        };
+        let mut m = Monitor::open(cell, &options)?;
         m.endpoint = Some(endpoint);
         Ok(m)
     }

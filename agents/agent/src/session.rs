@@ -1,21 +1,28 @@
 //! Zenoh sessions the armada way: peer mode, multicast scouting off, listening on loopback with
 //! an OS-chosen port unless told otherwise, so tests and the embedded default need no network.
+//! A cell with its security on adds mutual TLS and access control ([`SessionSecurity`]).
 
 use std::path::PathBuf;
 
 use zenoh::Wait;
 
 use crate::error::{AgentError, zenoh_err};
+use crate::security::SessionSecurity;
 
-/// The Zenoh options every armada process takes (`--listen`, `--connect`, `--config`).
+/// The Zenoh options every armada process takes (`--listen`, `--connect`, `--config`), and
+/// the cell's security for this process's identity.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ZenohOptions {
-    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:0` (the default when empty).
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:0` (the default when empty; `tls/127.0.0.1:0`
+    /// with security).
     pub listen: Vec<String>,
     /// Endpoints to connect to (the launcher's or the master's).
     pub connect: Vec<String>,
     /// A Zenoh JSON5 configuration file; `listen`/`connect` are applied on top of it.
     pub config: Option<PathBuf>,
+    /// TLS and access control, for a cell whose security is on (applied on top of everything
+    /// else; every endpoint given must then be `tls/`).
+    pub security: Option<SessionSecurity>,
 }
 
 fn endpoints_json(list: &[String], option: &'static str) -> Result<String, AgentError> {
@@ -60,10 +67,39 @@ impl ZenohOptions {
         };
         set(&mut config, "mode", "\"peer\"", "--config")?;
         let listen = if self.listen.is_empty() && self.config.is_none() {
-            vec!["tcp/127.0.0.1:0".to_string()]
+            let scheme = if self.security.is_some() {
+                "tls"
+            } else {
+                "tcp"
+            };
+            vec![format!("{scheme}/127.0.0.1:0")]
         } else {
             self.listen.clone()
         };
+        if let Some(sec) = &self.security {
+            for (list, option) in [(&listen, "--listen"), (&self.connect, "--connect")] {
+                if let Some(e) = list.iter().find(|e| !e.starts_with("tls/")) {
+                    return Err(AgentError::NotTls {
+                        option,
+                        endpoint: e.clone(),
+                        cell: sec.cell.clone(),
+                    });
+                }
+            }
+            sec.check_files()?;
+            set(
+                &mut config,
+                "transport/link/tls",
+                &sec.tls_json()?.to_string(),
+                "--config",
+            )?;
+            set(
+                &mut config,
+                "access_control",
+                &sec.access_control_json().to_string(),
+                "--config",
+            )?;
+        }
         if !listen.is_empty() {
             set(
                 &mut config,
@@ -104,9 +140,18 @@ fn set(
         })
 }
 
-/// A free TCP port on 127.0.0.1 (bound and released; a hub listening on it makes its endpoint
-/// known before anyone connects).
+/// A free TCP port on 127.0.0.1 as a `tcp/` endpoint (bound and released; a hub listening on it
+/// makes its endpoint known before anyone connects).
 pub fn free_loopback_endpoint() -> Result<String, AgentError> {
+    free_loopback_port().map(|port| format!("tcp/127.0.0.1:{port}"))
+}
+
+/// The same as [`free_loopback_endpoint`] for a TLS listener: `tls/127.0.0.1:<port>`.
+pub fn free_loopback_tls_endpoint() -> Result<String, AgentError> {
+    free_loopback_port().map(|port| format!("tls/127.0.0.1:{port}"))
+}
+
+fn free_loopback_port() -> Result<u16, AgentError> {
     let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| AgentError::ZenohOption {
         option: "--listen",
         detail: format!("no free port on 127.0.0.1: {e}"),
@@ -118,5 +163,5 @@ pub fn free_loopback_endpoint() -> Result<String, AgentError> {
             detail: e.to_string(),
         })?
         .port();
-    Ok(format!("tcp/127.0.0.1:{port}"))
+    Ok(port)
 }

@@ -9,6 +9,8 @@ use armada_agent::{AgentConfig, Monitor, Outcome, run};
 use armada_protocol::{Command, Stream};
 use rand::{Rng, SeedableRng};
 
+mod security;
+
 fn cell_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../tests/cells")
