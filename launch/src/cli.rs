@@ -36,6 +36,9 @@ pub enum Command {
     Launch(LaunchArgs),
     /// Regenerate a run's report and figures from its recording (DIR/run.mcap).
     Report(ReportArgs),
+    /// Write a development CA and one TLS certificate per arm and for the launcher, for a cell
+    /// with `[security] tls = true` (see docs/SECURITY.md).
+    Certs(CertsArgs),
 }
 
 /// `armada plan`.
@@ -209,4 +212,26 @@ pub struct ReportArgs {
     /// A directory written by `armada launch --out DIR`.
     #[arg(value_name = "DIR")]
     pub dir: PathBuf,
+}
+
+/// `armada certs`.
+#[derive(Debug, Args)]
+pub struct CertsArgs {
+    /// The cell file (TOML).
+    #[arg(value_name = "CELL")]
+    pub cell: PathBuf,
+    /// Where to write (default: the cell's `[security] certs` directory, `certs/<cell name>`
+    /// next to the cell file unless it says otherwise).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Another IP address or DNS name the agents listen on, besides 127.0.0.1, ::1 and
+    /// localhost (repeatable; put every machine's address here for a multi-machine cell).
+    #[arg(long, value_name = "NAME")]
+    pub san: Vec<String>,
+    /// How long the certificates are valid, days.
+    #[arg(long, value_name = "DAYS", default_value_t = 365)]
+    pub days: u32,
+    /// Replace existing certificates and keys (a new CA: every machine needs the new files).
+    #[arg(long)]
+    pub force: bool,
 }

@@ -10,6 +10,7 @@
 //! | 5 | `armada agent`: the arm or its group faulted (the report on stdout says why) |
 //! | 6 | `armada launch`: an arm failed (the message names it and why); the others held first |
 
+use armada_agent::AgentError;
 use armada_kinematics::KinematicsError;
 use armada_motion::MotionError;
 
@@ -54,6 +55,16 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
             return ARM_FAILED;
         }
         if cause.downcast_ref::<InputError>().is_some() {
+            return INVALID_INPUT;
+        }
+        if let Some(
+            AgentError::Certificate { .. }
+            | AgentError::CertificatesExist { .. }
+            | AgentError::CertificateName { .. }
+            | AgentError::InsecureEndpoint { .. }
+            | AgentError::UnknownIdentity { .. },
+        ) = cause.downcast_ref::<AgentError>()
+        {
             return INVALID_INPUT;
         }
         if let Some(m) = cause.downcast_ref::<MotionError>() {

@@ -7,3 +7,4 @@ mod cli_calibrate;
 mod cli_kinematics;
 mod cli_plan;
 mod launch;
+mod security;

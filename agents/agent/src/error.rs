@@ -90,11 +90,11 @@ pub enum AgentError {
         /// What the operating system said.
         source: std::io::Error,
     },
-    /// A plain endpoint was given for a cell whose security is on.
+    /// An endpoint other than `quic/` was given for a cell whose security is on.
     #[error(
-        "zenoh option {option}: `{endpoint}` is not a tls/ endpoint, and cell {cell} has its security on"
+        "zenoh option {option}: `{endpoint}` is not a quic/ endpoint (QUIC: TLS 1.3 with the cell's certificates), and cell {cell} has its security on"
     )]
-    NotTls {
+    InsecureEndpoint {
         /// The option (`--listen`, `--connect`).
         option: &'static str,
         /// The endpoint given.

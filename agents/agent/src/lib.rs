@@ -13,7 +13,7 @@
 //! - [`Monitor`]: watches a cell's traffic and sends group commands (the launcher's and the
 //!   tests' view of a run).
 //! - [`ZenohOptions`], [`SessionSecurity`]: how every armada process opens its session; a cell
-//!   with `[security] tls = true` gets mutual TLS and access control (`docs/SECURITY.md`).
+//!   with `[security] tls = true` gets QUIC with mutual TLS and access control (`docs/SECURITY.md`).
 //!
 //! ```no_run
 //! use std::sync::atomic::AtomicBool;
@@ -51,6 +51,8 @@ pub use error::AgentError;
 pub use monitor::{Log, Monitor, Received};
 pub use schedule::Schedule;
 pub use security::{DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates};
-pub use session::{ZenohOptions, free_loopback_endpoint, free_loopback_tls_endpoint};
+pub use session::{
+    SECURE_SCHEME, ZenohOptions, free_loopback_endpoint, free_loopback_secure_endpoint,
+};
 pub use stats::{Samples, Summary};
 pub use wire::{from_wire_pose, to_wire_pose};

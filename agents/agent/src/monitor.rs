@@ -15,7 +15,7 @@ use zenoh::Wait;
 use crate::clock::unix_nanos;
 use crate::error::{AgentError, zenoh_err};
 use crate::security::SessionSecurity;
-use crate::session::{ZenohOptions, free_loopback_endpoint, free_loopback_tls_endpoint};
+use crate::session::{ZenohOptions, free_loopback_endpoint, free_loopback_secure_endpoint};
 
 /// One message as the monitor received it.
 #[derive(Debug, Clone)]
@@ -106,12 +106,12 @@ impl Monitor {
         Monitor::hub_with(cell, None)
     }
 
-    /// A hub with the given security: with `Some`, it listens on a free loopback `tls/`
+    /// A hub with the given security: with `Some`, it listens on a free loopback `quic/`
     /// endpoint and presents that identity's certificate (for the launcher,
     /// `SessionSecurity::of_cell(&cell, LAUNCHER_IDENTITY)`).
     pub fn hub_with(cell: &str, security: Option<SessionSecurity>) -> Result<Monitor, AgentError> {
         let endpoint = if security.is_some() {
-            free_loopback_tls_endpoint()?
+            free_loopback_secure_endpoint()?
         } else {
             free_loopback_endpoint()?
         };

@@ -1,6 +1,7 @@
 //! Secured sessions: what a cell with `[security] tls = true` adds to every armada process's
-//! Zenoh configuration — TLS with client certificates from the cell's development CA, and an
-//! access-control list that lets each identity publish only on its own keys.
+//! Zenoh configuration — the QUIC transport (TLS 1.3) with client certificates from the cell's
+//! development CA, and an access-control list that lets each identity publish only on its own
+//! keys.
 //!
 //! The rules (every process of the cell applies them to what it receives; see
 //! `docs/SECURITY.md`):
@@ -88,8 +89,9 @@ impl SessionSecurity {
         Ok(())
     }
 
-    /// The `transport/link/tls` section: mutual TLS with the cell CA and this identity's
-    /// certificate on both the listening and the connecting side.
+    /// The `transport/link/tls` section (read by Zenoh's QUIC transport too): mutual TLS with
+    /// the cell CA and this identity's certificate on both the listening and the connecting
+    /// side, server names checked against the certificates' alternative names.
     pub fn tls_json(&self) -> Result<serde_json::Value, AgentError> {
         let ca = utf8(&self.ca)?;
         let cert = utf8(&self.certificate)?;

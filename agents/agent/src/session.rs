@@ -1,6 +1,7 @@
 //! Zenoh sessions the armada way: peer mode, multicast scouting off, listening on loopback with
 //! an OS-chosen port unless told otherwise, so tests and the embedded default need no network.
-//! A cell with its security on adds mutual TLS and access control ([`SessionSecurity`]).
+//! A cell with its security on gets QUIC with mutual TLS and access control
+//! ([`SessionSecurity`]).
 
 use std::path::PathBuf;
 
@@ -9,11 +10,18 @@ use zenoh::Wait;
 use crate::error::{AgentError, zenoh_err};
 use crate::security::SessionSecurity;
 
+/// The transport of secured cells: QUIC (TLS 1.3 with the cell's certificates). Zenoh 1.10's
+/// `tls/` transport reads and writes one rustls stream from two tasks at once, which is unsound
+/// (eclipse-zenoh/zenoh#2557) and here closed links within seconds under the agents' traffic;
+/// the QUIC transport has no such problem and offers the same certificate names to access
+/// control.
+pub const SECURE_SCHEME: &str = "quic";
+
 /// The Zenoh options every armada process takes (`--listen`, `--connect`, `--config`), and
 /// the cell's security for this process's identity.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ZenohOptions {
-    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:0` (the default when empty; `tls/127.0.0.1:0`
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:0` (the default when empty; `quic/127.0.0.1:0`
     /// with security).
     pub listen: Vec<String>,
     /// Endpoints to connect to (the launcher's or the master's).
@@ -21,7 +29,7 @@ pub struct ZenohOptions {
     /// A Zenoh JSON5 configuration file; `listen`/`connect` are applied on top of it.
     pub config: Option<PathBuf>,
     /// TLS and access control, for a cell whose security is on (applied on top of everything
-    /// else; every endpoint given must then be `tls/`).
+    /// else; every endpoint given must then be `quic/`, see [`SECURE_SCHEME`]).
     pub security: Option<SessionSecurity>,
 }
 
@@ -68,7 +76,7 @@ impl ZenohOptions {
         set(&mut config, "mode", "\"peer\"", "--config")?;
         let listen = if self.listen.is_empty() && self.config.is_none() {
             let scheme = if self.security.is_some() {
-                "tls"
+                SECURE_SCHEME
             } else {
                 "tcp"
             };
@@ -78,8 +86,11 @@ impl ZenohOptions {
         };
         if let Some(sec) = &self.security {
             for (list, option) in [(&listen, "--listen"), (&self.connect, "--connect")] {
-                if let Some(e) = list.iter().find(|e| !e.starts_with("tls/")) {
-                    return Err(AgentError::NotTls {
+                if let Some(e) = list
+                    .iter()
+                    .find(|e| !e.starts_with(&format!("{SECURE_SCHEME}/")))
+                {
+                    return Err(AgentError::InsecureEndpoint {
                         option,
                         endpoint: e.clone(),
                         cell: sec.cell.clone(),
@@ -146,9 +157,21 @@ pub fn free_loopback_endpoint() -> Result<String, AgentError> {
     free_loopback_port().map(|port| format!("tcp/127.0.0.1:{port}"))
 }
 
-/// The same as [`free_loopback_endpoint`] for a TLS listener: `tls/127.0.0.1:<port>`.
-pub fn free_loopback_tls_endpoint() -> Result<String, AgentError> {
-    free_loopback_port().map(|port| format!("tls/127.0.0.1:{port}"))
+/// The same as [`free_loopback_endpoint`] for a secured listener: a free UDP port as
+/// `quic/127.0.0.1:<port>`.
+pub fn free_loopback_secure_endpoint() -> Result<String, AgentError> {
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").map_err(|e| AgentError::ZenohOption {
+        option: "--listen",
+        detail: format!("no free UDP port on 127.0.0.1: {e}"),
+    })?;
+    let port = socket
+        .local_addr()
+        .map_err(|e| AgentError::ZenohOption {
+            option: "--listen",
+            detail: e.to_string(),
+        })?
+        .port();
+    Ok(format!("{SECURE_SCHEME}/127.0.0.1:{port}"))
 }
 
 fn free_loopback_port() -> Result<u16, AgentError> {

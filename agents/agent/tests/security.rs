@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use armada_agent::{
-    AgentError, DevCertificates, SessionSecurity, ZenohOptions, free_loopback_tls_endpoint,
+    AgentError, DevCertificates, SessionSecurity, ZenohOptions, free_loopback_secure_endpoint,
     write_dev_certificates,
 };
 use armada_motion::{Cell, LAUNCHER_IDENTITY};
@@ -83,7 +83,7 @@ fn a_secured_session_gets_mutual_tls_and_the_cells_access_control() {
     let config = options.to_config().unwrap();
     assert_eq!(
         json(&config, "listen/endpoints"),
-        serde_json::json!(["tls/127.0.0.1:0"])
+        serde_json::json!(["quic/127.0.0.1:0"])
     );
     let certs = &cell.security.certs;
     let path = |p: &Path| serde_json::Value::from(p.to_str().unwrap());
@@ -170,7 +170,7 @@ fn a_secured_session_gets_mutual_tls_and_the_cells_access_control() {
     };
     match tcp.to_config() {
         Err(
-            e @ AgentError::NotTls {
+            e @ AgentError::InsecureEndpoint {
                 option: "--connect",
                 ..
             },
@@ -320,7 +320,7 @@ fn secured(cell: &Cell, identity: &str, listen: Option<&str>, connect: &[&str]) 
 fn members_put_only_on_their_own_keys_and_strangers_do_not_get_in() {
     let cell = cell_with("acl", "[security]\ntls = true\n");
     certify(&cell);
-    let ep = free_loopback_tls_endpoint().unwrap();
+    let ep = free_loopback_secure_endpoint().unwrap();
     let master = secured(&cell, "m", Some(&ep), &[]).open().unwrap();
     let (_sub, seen) = watch(&master, "armada/turn-pair/**");
 
@@ -380,15 +380,15 @@ fn members_put_only_on_their_own_keys_and_strangers_do_not_get_in() {
         },
     );
 
-    // Strangers: plain TCP to the TLS port, TLS without a client certificate, and a client
-    // certificate of another CA with the launcher's name. None of them gets anything.
+    // Strangers: plain TCP to the secured port number, QUIC without a client certificate, and
+    // a client certificate of another CA with the launcher's name. None of them gets anything.
     let other = cell_with("acl-other", "[security]\ntls = true\n");
     certify(&other);
     let ca = cell.security.ca_certificate();
     let stranger_configs = [
         format!(
             "{{ {NO_SCOUTING} connect: {{ endpoints: [\"{}\"] }} }}",
-            ep.replacen("tls/", "tcp/", 1)
+            ep.replacen("quic/", "tcp/", 1)
         ),
         format!(
             "{{ {NO_SCOUTING} connect: {{ endpoints: [\"{ep}\"] }}, transport: {{ link: {{ tls: {{ root_ca_certificate: {:?} }} }} }} }}",

@@ -3,7 +3,7 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use armada_agent::{AgentConfig, Monitor, Outcome, ZenohOptions};
+use armada_agent::{AgentConfig, Monitor, Outcome, SessionSecurity, ZenohOptions};
 use armada_protocol::{ArmId, Command};
 
 use super::parse;
@@ -16,6 +16,7 @@ pub fn zenoh_options(z: &ZenohArgs) -> ZenohOptions {
         listen: z.listen.clone(),
         connect: z.connect.clone(),
         config: z.config.clone(),
+        security: None,
     }
 }
 
@@ -81,7 +82,10 @@ pub fn disturb(args: &DisturbArgs) -> anyhow::Result<()> {
             args.duration
         )));
     }
-    let monitor = Monitor::open(&cell.name, &zenoh_options(&args.zenoh))?;
+    let mut options = zenoh_options(&args.zenoh);
+    // A secured cell: the operator's identity (the launcher's certificate).
+    options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
+    let monitor = Monitor::open(&cell.name, &options)?;
     // Give the session a moment to meet its peers before publishing.
     std::thread::sleep(Duration::from_millis(500));
     monitor.send(Command::Disturb {

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use armada_agent::{Monitor, ZenohOptions};
+use armada_agent::{Monitor, SessionSecurity, ZenohOptions};
 use armada_motion::{Cell, plan_with};
 use armada_protocol::{ArmState, Command, PoseSource};
 
@@ -141,6 +141,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                     listen: m.listen.clone(),
                     connect: m.connect.clone(),
                     config: args.zenoh.config.clone(),
+                    security: None,
                 };
                 (arms, opts, m.agents.clone())
             }
@@ -150,8 +151,24 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
             }
             _ => return Err(input("--host and --hosts go together")),
         };
+    // A secured cell: the launcher's certificate, QUIC endpoints only.
+    options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
+    if let (Some(sec), Some(l)) = (&options.security, &agent_listen)
+        && !l.starts_with(&format!("{}/", armada_agent::SECURE_SCHEME))
+    {
+        return Err(input(format!(
+            "{}: machine {}: agents = \"{l}\" is not a {}/ endpoint, and cell {} has its security on",
+            args.hosts
+                .as_deref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            args.host.as_deref().unwrap_or_default(),
+            armada_agent::SECURE_SCHEME,
+            sec.cell
+        )));
+    }
     let monitor = if options.listen.is_empty() && options.config.is_none() {
-        let m = Monitor::hub(&cell.name)?;
+        let m = Monitor::hub_with(&cell.name, options.security.clone())?;
         options.listen = m
             .endpoint()
             .map(|e| vec![e.to_string()])

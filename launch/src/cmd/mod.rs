@@ -2,6 +2,7 @@
 
 pub(crate) mod agent;
 pub(crate) mod calibrate;
+mod certs;
 mod kinematics;
 pub(crate) mod launch;
 pub(crate) mod parse;
@@ -20,5 +21,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Disturb(args) => agent::disturb(&args),
         Command::Launch(args) => launch::launch(&args),
         Command::Report(args) => launch::report(&args),
+        Command::Certs(args) => certs::run(&args),
     }
 }

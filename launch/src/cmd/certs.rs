@@ -1,0 +1,62 @@
+//! `armada certs CELL`: a development CA and one certificate per identity of the cell.
+
+use armada_agent::{DevCertificates, LOOPBACK_NAMES, write_dev_certificates};
+use armada_motion::Cell;
+
+use crate::cli::CertsArgs;
+use crate::exit::input;
+
+/// The longest validity `--days` accepts (ten years).
+const MAX_DAYS: u32 = 3650;
+
+/// Writes the files and lists them, one per line.
+pub fn run(args: &CertsArgs) -> anyhow::Result<()> {
+    let cell = Cell::load(&args.cell)?;
+    if args.days == 0 || args.days > MAX_DAYS {
+        return Err(input(format!(
+            "--days: {} must be 1..={MAX_DAYS}",
+            args.days
+        )));
+    }
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| cell.security.certs.clone());
+    let files = write_dev_certificates(
+        &cell,
+        &DevCertificates {
+            dir: dir.clone(),
+            names: args.san.clone(),
+            days: args.days,
+            force: args.force,
+        },
+    )?;
+    for f in &files {
+        println!("{}", f.display());
+    }
+    let names: Vec<&str> = LOOPBACK_NAMES
+        .iter()
+        .copied()
+        .chain(args.san.iter().map(String::as_str))
+        .collect();
+    eprintln!(
+        "armada certs: a development CA and certificates for {} valid {} days for {}; private keys are mode 0600",
+        cell.identities().join(", "),
+        args.days,
+        names.join(", ")
+    );
+    if !cell.security.tls {
+        eprintln!(
+            "armada certs: note: {} has no `[security] tls = true`, so its sessions do not use them yet",
+            args.cell.display()
+        );
+    }
+    if dir != cell.security.certs {
+        eprintln!(
+            "armada certs: note: the cell's sessions read {}, not {}",
+            cell.security.certs.display(),
+            dir.display()
+        );
+    }
+    Ok(())
+}
