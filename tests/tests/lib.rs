@@ -9,3 +9,4 @@ mod cli_plan;
 mod hostile;
 mod launch;
 mod netns;
+mod security;

@@ -13,6 +13,8 @@
 //! - [`timing`]: per-sample publish / receive / use records for benchmarks.
 //! - [`Monitor`]: watches a cell's traffic and sends group commands (the launcher's and the
 //!   tests' view of a run).
+//! - [`ZenohOptions`], [`SessionSecurity`]: how every armada process opens its session; a cell
+//!   with `[security] tls = true` gets QUIC with mutual TLS and access control (`docs/SECURITY.md`).
 //!
 //! ```no_run
 //! use std::sync::atomic::AtomicBool;
@@ -38,6 +40,7 @@ mod driver;
 mod error;
 mod monitor;
 mod schedule;
+mod security;
 mod session;
 mod stats;
 pub mod timing;
@@ -49,6 +52,9 @@ pub use driver::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 pub use error::AgentError;
 pub use monitor::{Log, Monitor, Received};
 pub use schedule::Schedule;
-pub use session::{ZenohOptions, free_loopback_endpoint};
+pub use security::{DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates};
+pub use session::{
+    SECURE_SCHEME, ZenohOptions, free_loopback_endpoint, free_loopback_secure_endpoint,
+};
 pub use stats::{MAX_SAMPLES, RESERVOIR, Samples, Summary};
 pub use wire::{from_wire_pose, to_wire_pose};

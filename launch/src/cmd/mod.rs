@@ -3,6 +3,7 @@
 pub(crate) mod agent;
 mod bench;
 pub(crate) mod calibrate;
+mod certs;
 pub(crate) mod command;
 mod kinematics;
 pub(crate) mod launch;
@@ -24,5 +25,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Report(args) => launch::report(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Group(args) => command::run(&args),
+        Command::Certs(args) => certs::run(&args),
     }
 }
