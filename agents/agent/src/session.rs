@@ -160,31 +160,27 @@ pub fn free_loopback_endpoint() -> Result<String, AgentError> {
 /// The same as [`free_loopback_endpoint`] for a secured listener: a free UDP port as
 /// `quic/127.0.0.1:<port>`.
 pub fn free_loopback_secure_endpoint() -> Result<String, AgentError> {
-    let socket = std::net::UdpSocket::bind("127.0.0.1:0").map_err(|e| AgentError::ZenohOption {
-        option: "--listen",
-        detail: format!("no free UDP port on 127.0.0.1: {e}"),
+    let port = free_port("UDP", || {
+        std::net::UdpSocket::bind("127.0.0.1:0")?.local_addr()
     })?;
-    let port = socket
-        .local_addr()
-        .map_err(|e| AgentError::ZenohOption {
-            option: "--listen",
-            detail: e.to_string(),
-        })?
-        .port();
     Ok(format!("{SECURE_SCHEME}/127.0.0.1:{port}"))
 }
 
 fn free_loopback_port() -> Result<u16, AgentError> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| AgentError::ZenohOption {
-        option: "--listen",
-        detail: format!("no free port on 127.0.0.1: {e}"),
-    })?;
-    let port = l
-        .local_addr()
+    free_port("TCP", || {
+        std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()
+    })
+}
+
+/// The port of a socket `bind` opens on 127.0.0.1 (closed again when `bind` returns).
+fn free_port(
+    kind: &str,
+    bind: impl FnOnce() -> std::io::Result<std::net::SocketAddr>,
+) -> Result<u16, AgentError> {
+    bind()
+        .map(|a| a.port())
         .map_err(|e| AgentError::ZenohOption {
             option: "--listen",
-            detail: e.to_string(),
-        })?
-        .port();
-    Ok(port)
+            detail: format!("no free {kind} port on 127.0.0.1: {e}"),
+        })
 }
