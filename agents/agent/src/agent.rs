@@ -580,7 +580,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     let preview = if cfg.follow_latest { 0 } else { cell.preview };
     let timing = cfg.timing.as_ref().map(|p| {
         let seconds = plan.times.last().copied().unwrap_or(0.0) + plan.approach + 10.0;
-        crate::timing::TimingLog::new(p, (seconds / period).ceil() as usize)
+        crate::timing::TimingLog::new(p, (seconds / period).ceil() as usize, leader.is_none())
     });
     let deadline = cell.deadline;
     let mut agent = Agent {
@@ -1455,16 +1455,12 @@ impl Agent {
         let result = arm
             .solver
             .solve_near(&tip_target(arm, tcp), &self.prev_q, None);
-        let vmaxes: Vec<f64> = arm
-            .chain()
-            .joints()
-            .iter()
-            .map(|j| j.limits.velocity)
-            .collect();
         match result {
             Ok(q) => {
-                for (j, &vmax) in vmaxes.iter().enumerate() {
-                    let v = (q[j] - self.prev_q[j]).abs() / self.period;
+                for (j, &qj) in q.iter().enumerate() {
+                    // Read per joint (no per-period allocation; `raise` needs `&mut self`).
+                    let vmax = self.cell.arms[self.me].chain().joints()[j].limits.velocity;
+                    let v = (qj - self.prev_q[j]).abs() / self.period;
                     if v > vmax * 1.02 {
                         self.raise(
                             FaultCode::VelocityLimit,

@@ -17,7 +17,7 @@ pub struct Samples {
 }
 
 /// Percentiles of a [`Samples`] set.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Number of values.
     pub count: usize,

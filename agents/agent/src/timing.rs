@@ -30,14 +30,16 @@ pub struct TimingLog {
 }
 
 impl TimingLog {
-    /// An empty log to be written to `path`, with room for `capacity` records of each kind.
-    pub fn new(path: impl Into<PathBuf>, capacity: usize) -> TimingLog {
+    /// An empty log to be written to `path`, with room for `capacity` records of each kind
+    /// the agent writes: publish records for the master, receive and use records for a slave.
+    pub fn new(path: impl Into<PathBuf>, capacity: usize, master: bool) -> TimingLog {
         let capacity = capacity.min(MAX_RECORDS);
+        let (mine, theirs) = if master { (capacity, 0) } else { (0, capacity) };
         TimingLog {
             path: path.into(),
-            published: resident(capacity),
-            received: resident(capacity),
-            used: resident(capacity),
+            published: resident(mine),
+            received: resident(theirs),
+            used: resident(theirs),
             dropped: 0,
         }
     }
@@ -159,7 +161,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("armada-timing-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("t.csv");
-        let mut log = TimingLog::new(&path, 4);
+        let mut log = TimingLog::new(&path, 4, false);
         log.published(10, 3);
         log.received(10, 5, 6);
         log.used(10, 10, 0.25);

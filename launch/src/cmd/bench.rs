@@ -321,14 +321,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
 }
 
 fn summary_field(v: &serde_json::Value, field: &str) -> Option<Summary> {
-    let s = v.get(field)?;
-    Some(Summary {
-        count: s.get("count")?.as_u64()? as usize,
-        min: s.get("min")?.as_f64()?,
-        p50: s.get("p50")?.as_f64()?,
-        p99: s.get("p99")?.as_f64()?,
-        max: s.get("max")?.as_f64()?,
-    })
+    serde_json::from_value(v.get(field)?.clone()).ok()
 }
 
 fn worst(a: Option<Summary>, b: Option<Summary>) -> Option<Summary> {
