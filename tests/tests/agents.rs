@@ -538,3 +538,89 @@ fn armada_command_holds_and_resumes_a_running_group() {
     assert_eq!(out.code(), Some(1), "{out:?}");
     assert!(out.stderr.contains("no agent"), "{}", out.stderr);
 }
+
+/// Names of the threads of process `pid`.
+fn thread_names(pid: u32) -> Vec<String> {
+    let Ok(dir) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Vec::new();
+    };
+    dir.filter_map(|t| t.ok())
+        .filter_map(|t| std::fs::read_to_string(t.path().join("comm")).ok())
+        .map(|n| n.trim().to_string())
+        .collect()
+}
+
+#[test]
+fn an_agent_runs_zenoh_on_one_worker_unless_told_otherwise() {
+    let _serial = serial();
+    let path = "tests/cells/turn-pair.toml";
+    let c = cell(path);
+    let m = hub(&c);
+    let endpoint = m.endpoint().unwrap().to_string();
+    // Re-executed in place: the same pid, now with the agent's runtime layout.
+    let own = Process::agent(path, "east", &endpoint, &[]).unwrap();
+    let pid = own.child.id();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut names = Vec::new();
+    while Instant::now() < deadline {
+        names = thread_names(pid);
+        if names.iter().any(|n| n == "net-0") {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let environ = std::fs::read(format!("/proc/{pid}/environ")).unwrap();
+    let expected = format!("ZENOH_RUNTIME={}", armada_agent::AGENT_ZENOH_RUNTIME);
+    assert!(
+        environ.split(|b| *b == 0).any(|v| v == expected.as_bytes()),
+        "pid {pid} lacks {expected}"
+    );
+    // One runtime: its worker `net-0` (and maybe a blocking-pool thread `net-N`), none of
+    // the other four runtimes.
+    let others: Vec<_> = names
+        .iter()
+        .filter(|n| {
+            ["app-", "acc-", "tx-", "rx-"]
+                .iter()
+                .any(|p| n.starts_with(p))
+        })
+        .collect();
+    assert!(
+        others.is_empty() && names.iter().any(|n| n == "net-0"),
+        "Zenoh threads of the agent: {names:?}"
+    );
+    drop(own);
+
+    // A layout given by the operator is kept (here Zenoh's own defaults: two rx workers).
+    let mut cmd = std::process::Command::new(armada_e2e::armada_bin());
+    cmd.args([
+        "agent",
+        "--cell",
+        path,
+        "--arm",
+        "east",
+        "--connect",
+        &endpoint,
+    ])
+    .args(["--start-timeout", "20"])
+    .env("ZENOH_RUNTIME", "()")
+    .env("ARMADA_LOG", "error")
+    .current_dir(workspace_root())
+    .stdout(std::process::Stdio::null());
+    let mut child = cmd.spawn().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut names = Vec::new();
+    while Instant::now() < deadline {
+        names = thread_names(child.id());
+        if names.iter().any(|n| n == "rx-1") {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        names.iter().any(|n| n == "rx-1"),
+        "ZENOH_RUNTIME='()' was not kept: {names:?}"
+    );
+}

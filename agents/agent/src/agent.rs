@@ -149,6 +149,39 @@ enum Event {
     Calibration(Calibration),
 }
 
+/// Most leader samples a quiet hand-over holds between two control periods (four seconds of
+/// a 1 kHz leader: only a stopped control loop gets there; the oldest go first).
+const QUIET_MAX: usize = 4096;
+
+/// Where a subscriber callback puts its events.
+#[derive(Clone)]
+enum Sink {
+    /// Into the control loop's channel, waking it (commands, status, anything urgent).
+    Wake(mpsc::Sender<Event>),
+    /// Into a queue the control loop takes at its next period without being woken: leader
+    /// samples of an arm nobody follows. With preview they are needed `preview` periods after
+    /// they arrive, and not waking the loop for each saves a thread wake-up per sample.
+    Quiet(Arc<std::sync::Mutex<VecDeque<Event>>>),
+}
+
+impl Sink {
+    fn put(&self, ev: Event) {
+        match self {
+            Sink::Wake(tx) => {
+                let _ = tx.send(ev);
+            }
+            Sink::Quiet(q) => {
+                if let Ok(mut q) = q.lock() {
+                    if q.len() >= QUIET_MAX {
+                        q.pop_front();
+                    }
+                    q.push_back(ev);
+                }
+            }
+        }
+    }
+}
+
 /// A leader pose at a wall time (kept per execution time, newest version wins).
 #[derive(Debug, Clone, Copy)]
 struct Timed {
@@ -229,6 +262,13 @@ fn declare(
         .map_err(zenoh_err("declaring a publisher"))
 }
 
+/// This arm's calibration queryable, answered by the control loop.
+struct Answers {
+    queryable: zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>,
+    key: String,
+    bytes: Vec<u8>,
+}
+
 /// Everything one agent knows and keeps between control periods.
 struct Agent {
     cell: Cell,
@@ -269,6 +309,11 @@ struct Agent {
     ever_alive: HashSet<String>,
     statuses: HashMap<String, ArmState>,
     joints_seen: JointsSeen,
+    /// Leader samples handed over without waking the loop ([`Sink::Quiet`]), and the buffer
+    /// they are swapped into each period.
+    quiet: Arc<std::sync::Mutex<VecDeque<Event>>>,
+    quiet_taken: VecDeque<Event>,
+    answers: Answers,
     calibrations: HashMap<String, u64>,
     expected_calibration: HashMap<String, u64>,
     disturbance: Option<(u64, [f64; 3], f64)>,
@@ -286,6 +331,8 @@ struct Agent {
     shutdown: bool,
     /// Master: when it last asked the group for calibrations.
     last_calibration_query: Option<Instant>,
+    /// The control loop's own event channel (for replies to its queries).
+    events: mpsc::Sender<Event>,
     /// Master: the latest execution time whose planned sample is published.
     published_until: Option<u64>,
     /// Jacobian storage for the measured twist, reused every period.
@@ -384,34 +431,44 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
 
     // Subscriptions: callbacks only decode and hand over.
     let mut subs = Vec::new();
-    let sub = |key_expr: String,
-               tx: mpsc::Sender<Event>,
-               bad: Arc<AtomicU64>,
-               f: fn(Message, u64) -> Option<Event>| {
-        session
-            .declare_subscriber(key_expr)
-            .callback(move |sample| {
-                let received = unix_nanos();
-                let bytes = sample.payload().to_bytes();
-                match armada_protocol::decode(&bytes) {
-                    Ok(m) => {
-                        if let Some(ev) = f(m, received) {
-                            let _ = tx.send(ev);
+    let sub =
+        |key_expr: String, tx: Sink, bad: Arc<AtomicU64>, f: fn(Message, u64) -> Option<Event>| {
+            session
+                .declare_subscriber(key_expr)
+                .callback(move |sample| {
+                    let received = unix_nanos();
+                    let bytes = sample.payload().to_bytes();
+                    match armada_protocol::decode(&bytes) {
+                        Ok(m) => {
+                            if let Some(ev) = f(m, received) {
+                                tx.put(ev);
+                            }
+                        }
+                        Err(_) => {
+                            bad.fetch_add(1, Ordering::Relaxed);
                         }
                     }
-                    Err(_) => {
-                        bad.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-            })
-            .wait()
-            .map_err(zenoh_err("declaring a subscriber"))
+                })
+                .wait()
+                .map_err(zenoh_err("declaring a subscriber"))
+        };
+    // A slave nobody follows takes its leader's samples at its next period; one that is
+    // followed passes each on at once (so a chain keeps its preview), woken for each.
+    let followed = cell
+        .arms
+        .iter()
+        .any(|a| matches!(&a.role, Role::Slave { leader, .. } if *leader == me));
+    let quiet = Arc::new(std::sync::Mutex::new(VecDeque::with_capacity(64)));
+    let leader_sink = if followed {
+        Sink::Wake(tx.clone())
+    } else {
+        Sink::Quiet(quiet.clone())
     };
     if let Some(l) = leader {
         let lid = ArmId::new(cell.arms[l].id.clone())?;
         subs.push(sub(
             key::arm(&cell_name, &lid, Stream::PosePlanned),
-            tx.clone(),
+            leader_sink.clone(),
             bad.clone(),
             |m, r| match m {
                 Message::PoseSample(p) => Some(Event::LeaderPlanned(p, r)),
@@ -421,7 +478,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         if track == Track::Measured {
             subs.push(sub(
                 key::arm(&cell_name, &lid, Stream::PoseMeasured),
-                tx.clone(),
+                Sink::Quiet(quiet.clone()),
                 bad.clone(),
                 |m, r| match m {
                     Message::PoseSample(p) => Some(Event::LeaderMeasured(p, r)),
@@ -432,7 +489,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     }
     subs.push(sub(
         key::group_command(&cell_name),
-        tx.clone(),
+        Sink::Wake(tx.clone()),
         bad.clone(),
         |m, _| match m {
             Message::GroupCommand(c) => Some(Event::Command(c)),
@@ -441,7 +498,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     )?);
     subs.push(sub(
         key::all_arms(&cell_name, Stream::Status),
-        tx.clone(),
+        Sink::Wake(tx.clone()),
         bad.clone(),
         |m, _| match m {
             Message::ArmStatus(s) => Some(Event::Status(s)),
@@ -450,7 +507,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     )?);
     subs.push(sub(
         key::all_arms(&cell_name, Stream::Calibration),
-        tx.clone(),
+        Sink::Wake(tx.clone()),
         bad.clone(),
         |m, _| match m {
             Message::Calibration(c) => Some(Event::Calibration(c)),
@@ -491,7 +548,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         );
         subs.push(sub(
             key::all_arms(&cell_name, Stream::Speed),
-            tx.clone(),
+            Sink::Wake(tx.clone()),
             bad.clone(),
             |m, _| match m {
                 Message::SpeedRequest(s) => Some(Event::Speed(s)),
@@ -517,15 +574,16 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     let calibration = calibration_of(&cell, me, cfg.calibration_error.unwrap_or(0.0))?;
     let calib_bytes = armada_protocol::encode(&Message::Calibration(calibration.clone()))?;
     let calib_key = key::arm(&cell_name, &id, Stream::Calibration);
-    let reply_bytes = calib_bytes.clone();
-    let reply_key = calib_key.clone();
-    let _queryable = session
-        .declare_queryable(calib_key.clone())
-        .callback(move |query| {
-            let _ = query.reply(reply_key.clone(), reply_bytes.clone()).wait();
-        })
-        .wait()
-        .map_err(zenoh_err("declaring the calibration queryable"))?;
+    // Queries wait in the queryable's channel and the control loop answers them: a reply may
+    // block on congestion, and a callback must not (Zenoh runs on one worker thread).
+    let answers = Answers {
+        queryable: session
+            .declare_queryable(calib_key.clone())
+            .wait()
+            .map_err(zenoh_err("declaring the calibration queryable"))?,
+        key: calib_key,
+        bytes: calib_bytes,
+    };
 
     let mut expected_calibration = HashMap::new();
     for i in 0..cell.arms.len() {
@@ -617,6 +675,9 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         ever_alive: HashSet::new(),
         statuses: HashMap::new(),
         joints_seen,
+        quiet,
+        quiet_taken: VecDeque::with_capacity(64),
+        answers,
         calibrations: HashMap::new(),
         expected_calibration,
         disturbance: None,
@@ -630,6 +691,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         hung: false,
         shutdown: false,
         last_calibration_query: None,
+        events: tx.clone(),
         published_until: None,
         jac: nalgebra::Matrix6xX::zeros(cell.arms[me].chain().dof()),
         solve_time: Samples::default(),
@@ -1057,6 +1119,28 @@ impl Agent {
         }
     }
 
+    /// Handles the leader samples that arrived without waking the loop, in arrival order.
+    fn take_quiet(&mut self) {
+        if let Ok(mut q) = self.quiet.lock() {
+            std::mem::swap(&mut *q, &mut self.quiet_taken);
+        }
+        while let Some(ev) = self.quiet_taken.pop_front() {
+            self.on_event(ev);
+        }
+    }
+
+    /// Answers the calibration queries that arrived (a few per peer at start-up).
+    fn answer_queries(&mut self) {
+        while let Ok(Some(query)) = self.answers.queryable.try_recv() {
+            if let Err(e) = query
+                .reply(self.answers.key.as_str(), self.answers.bytes.as_slice())
+                .wait()
+            {
+                tracing::debug!(error = %e, "calibration reply failed");
+            }
+        }
+    }
+
     /// Whether our leader can no longer be followed (gone or faulted).
     fn leader_lost(&self) -> bool {
         let Some(l) = self.leader else {
@@ -1174,6 +1258,8 @@ impl Agent {
             while let Ok(ev) = rx.try_recv() {
                 self.on_event(ev);
             }
+            self.take_quiet();
+            self.answer_queries();
             if stop.load(Ordering::Relaxed) || self.shutdown {
                 return self.outcome();
             }
@@ -1268,14 +1354,16 @@ impl Agent {
         {
             self.last_calibration_query = Some(Instant::now());
             let tx_bad = self.bad.clone();
-            let (tx, rx) = mpsc::channel();
+            // Replies arrive asynchronously (our own is answered by this loop's next period):
+            // into the loop's channel, whenever they come.
+            let tx = self.events.clone();
             let _ = session
                 .get(key::all_arms(&self.cell_name, Stream::Calibration))
                 .callback(move |reply| {
                     if let Ok(sample) = reply.result() {
                         match armada_protocol::decode(&sample.payload().to_bytes()) {
                             Ok(Message::Calibration(c)) => {
-                                let _ = tx.send(c);
+                                let _ = tx.send(Event::Calibration(c));
                             }
                             _ => {
                                 tx_bad.fetch_add(1, Ordering::Relaxed);
@@ -1284,11 +1372,6 @@ impl Agent {
                     }
                 })
                 .wait();
-            // Replies arrive asynchronously; take what is there now, the rest next time.
-            std::thread::sleep(Duration::from_millis(2));
-            for c in rx.try_iter() {
-                self.calibrations.insert(c.arm.as_str().to_string(), c.hash);
-            }
         }
         for a in &self.cell.arms {
             if let (Some(got), Some(want)) = (

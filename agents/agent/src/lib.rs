@@ -54,7 +54,8 @@ pub use monitor::{Log, Monitor, Received};
 pub use schedule::Schedule;
 pub use security::{DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates};
 pub use session::{
-    SECURE_SCHEME, ZenohOptions, free_loopback_endpoint, free_loopback_secure_endpoint,
+    AGENT_ZENOH_RUNTIME, SECURE_SCHEME, ZenohOptions, free_loopback_endpoint,
+    free_loopback_secure_endpoint,
 };
 pub use stats::{MAX_SAMPLES, RESERVOIR, Samples, Summary};
 pub use wire::{from_wire_pose, to_wire_pose};

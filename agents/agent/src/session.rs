@@ -17,6 +17,21 @@ use crate::security::SessionSecurity;
 /// control.
 pub const SECURE_SCHEME: &str = "quic";
 
+/// The Zenoh runtime layout of an agent process (the `ZENOH_RUNTIME` environment variable,
+/// read by Zenoh when a process first uses it): every Zenoh runtime handed over to one
+/// `net` runtime with one worker thread.
+///
+/// Zenoh's default runs five runtimes with six workers. A socket belongs to the reactor of
+/// the runtime that opened it (`net` or `acc`) while its reader task runs on `rx`, so each
+/// received sample woke three threads (reactor, reader, and an idle second `rx` worker), and
+/// each published one a fourth (`tx`). An agent handles a few small samples per period and
+/// its callbacks never block, so one worker does it with one wake-up per received batch: at
+/// 8 slaves and 1 kHz on two cores this halved the context switches and took 17 % off the
+/// delivery latency (docs/BENCHMARKS.md). `armada agent` applies it unless the variable is
+/// already set.
+pub const AGENT_ZENOH_RUNTIME: &str = "(app: (handover: net), acc: (handover: net), \
+     tx: (handover: net), rx: (handover: net), net: (worker_threads: 1))";
+
 /// The Zenoh options every armada process takes (`--listen`, `--connect`, `--config`), and
 /// the cell's security for this process's identity.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]

@@ -1,9 +1,12 @@
 //! `armada agent` and `armada disturb`.
 
+use std::os::unix::process::CommandExt as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use armada_agent::{AgentConfig, Monitor, Outcome, SessionSecurity, ZenohOptions};
+use armada_agent::{
+    AGENT_ZENOH_RUNTIME, AgentConfig, Monitor, Outcome, SessionSecurity, ZenohOptions,
+};
 use armada_protocol::{ArmId, Command};
 
 use super::parse;
@@ -28,8 +31,37 @@ fn seconds(v: f64, flag: &str) -> anyhow::Result<Duration> {
     }
 }
 
+/// Re-executes this process (same pid, arguments and scheduling) with `ZENOH_RUNTIME` set to
+/// [`AGENT_ZENOH_RUNTIME`] when the variable is unset. Zenoh reads it once, at its first use;
+/// changing the environment of a running process is not sound, hence the exec. Returns only
+/// when the variable is already set or the exec failed (then Zenoh's default runtimes are
+/// used, with a warning).
+fn exec_with_agent_runtime() {
+    if std::env::var_os("ZENOH_RUNTIME").is_some() {
+        return;
+    }
+    let exe = match std::env::current_exe() {
+        Ok(exe) => exe,
+        Err(e) => {
+            tracing::warn!(error = %e, "own executable not found; Zenoh's default runtimes");
+            return;
+        }
+    };
+    let mut argv = std::env::args_os();
+    let mut cmd = std::process::Command::new(exe);
+    if let Some(arg0) = argv.next() {
+        cmd.arg0(arg0);
+    }
+    let err = cmd
+        .args(argv)
+        .env("ZENOH_RUNTIME", AGENT_ZENOH_RUNTIME)
+        .exec();
+    tracing::warn!(error = %err, "re-exec with one Zenoh runtime failed; Zenoh's defaults");
+}
+
 /// Runs one arm; prints its report as one line of JSON; exit 5 if it faulted.
 pub fn run(args: &AgentArgs) -> anyhow::Result<()> {
+    exec_with_agent_runtime();
     let mut cfg = AgentConfig::new(&args.cell, &args.arm);
     cfg.zenoh = zenoh_options(&args.zenoh);
     cfg.start_timeout = seconds(args.start_timeout, "--start-timeout")?;

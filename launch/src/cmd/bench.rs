@@ -6,10 +6,12 @@
 //! a second, and when the run is over joins the master's publish times with each slave's
 //! receive and use records:
 //!
-//! - *delivery latency*: master `put` → the slave's subscriber callback, and → the slave's
-//!   control loop holding the decoded sample (transport, decode, hand-off);
-//! - *command latency*: delivery to the control loop plus that slave's per-sample solve time
-//!   (coupling law, IK, limit checks) — when the joint command for the sample is ready;
+//! - *delivery latency*: master `put` → the slave's subscriber callback holding the decoded
+//!   sample (transport and decode), and → the slave's control loop taking it (a slave nobody
+//!   follows takes its leader's samples at its next period without being woken for each, so
+//!   this is up to a period later by design; with preview the sample is needed later still);
+//! - *command latency*: delivery plus that slave's per-sample solve time (coupling law, IK,
+//!   limit checks) — the earliest the joint command for the sample can be ready;
 //! - *timing-induced relative error*: per control period, the constraint pose of the sample
 //!   the slave commanded against the constraint at the period's own time. With preview and
 //!   stamped execution the two are the same sample (error 0) unless one arrived late;
@@ -130,9 +132,10 @@ struct Figures {
     follow_latest: bool,
     /// Master put → slave subscriber callback, µs (all slaves).
     delivery_callback_us: Option<Summary>,
-    /// Master put → slave control loop holds the decoded sample, µs.
+    /// Master put → slave control loop takes the decoded sample, µs (at its next period for a
+    /// slave nobody follows).
     delivery_loop_us: Option<Summary>,
-    /// Delivery to the loop plus the slave's median solve time, µs.
+    /// Delivery to the callback plus the slave's median solve time, µs.
     command_ready_us: Option<Summary>,
     /// Per-period solve time (law, IK, checks) over all agents, µs: worst agent's summary.
     solve_us_worst: Option<Summary>,
@@ -385,7 +388,7 @@ fn analyse(
                 let d_lp = (*handled as f64 - *put as f64) * 1e-3;
                 cb.push(d_cb);
                 lp.push(d_lp);
-                ready.push(d_lp + solve_p50);
+                ready.push(d_cb + solve_p50);
             }
         }
         let leader_base = cell.arms[*leader].base;
