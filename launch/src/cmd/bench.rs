@@ -302,6 +302,10 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
             .rev()
             .find_map(|l| serde_json::from_str(l).ok())
             .unwrap_or(serde_json::Value::Null);
+        // Each agent's own report next to its timing records (per-agent figures).
+        let path = out.join(format!("{}.report.json", ag.arm));
+        std::fs::write(&path, serde_json::to_string_pretty(&v)?)
+            .with_context(|| format!("writing {}", path.display()))?;
         reports.insert(ag.arm.clone(), v);
     }
     let figures = analyse(a, &cell, &plan, &out, &agents, &reports)?;
