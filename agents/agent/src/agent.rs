@@ -149,8 +149,12 @@ enum Event {
     Calibration(Calibration),
 }
 
+/// Most calibration queries waiting for the control loop (the oldest go first).
+const QUERIES_MAX: usize = 64;
+
 /// Most leader samples a quiet hand-over holds between two control periods (four seconds of
-/// a 1 kHz leader: only a stopped control loop gets there; the oldest go first).
+/// a 1 kHz leader, two when the measured stream shares it: only a stopped control loop gets
+/// there; the oldest go first).
 const QUIET_MAX: usize = 4096;
 
 /// Where a subscriber callback puts its events.
@@ -264,7 +268,7 @@ fn declare(
 
 /// This arm's calibration queryable, answered by the control loop.
 struct Answers {
-    queryable: zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>,
+    queryable: zenoh::query::Queryable<zenoh::handlers::RingChannelHandler<zenoh::query::Query>>,
     key: String,
     bytes: Vec<u8>,
 }
@@ -574,11 +578,13 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     let calibration = calibration_of(&cell, me, cfg.calibration_error.unwrap_or(0.0))?;
     let calib_bytes = armada_protocol::encode(&Message::Calibration(calibration.clone()))?;
     let calib_key = key::arm(&cell_name, &id, Stream::Calibration);
-    // Queries wait in the queryable's channel and the control loop answers them: a reply may
-    // block on congestion, and a callback must not (Zenoh runs on one worker thread).
+    // Queries wait in a ring the control loop empties each period: Zenoh runs on one worker
+    // thread, so its callback must not block (a full ring drops the oldest query, whose asker
+    // asks again) and replying is left to the loop.
     let answers = Answers {
         queryable: session
             .declare_queryable(calib_key.clone())
+            .with(zenoh::handlers::RingChannel::new(QUERIES_MAX))
             .wait()
             .map_err(zenoh_err("declaring the calibration queryable"))?,
         key: calib_key,
@@ -1357,8 +1363,11 @@ impl Agent {
             // Replies arrive asynchronously (our own is answered by this loop's next period):
             // into the loop's channel, whenever they come.
             let tx = self.events.clone();
+            // Replies travel with the query's congestion control: drop, so that no agent's
+            // control loop waits on a congested link to answer (we ask again in 300 ms).
             let _ = session
                 .get(key::all_arms(&self.cell_name, Stream::Calibration))
+                .congestion_control(zenoh::qos::CongestionControl::Drop)
                 .callback(move |reply| {
                     if let Ok(sample) = reply.result() {
                         match armada_protocol::decode(&sample.payload().to_bytes()) {

@@ -40,12 +40,16 @@ fn exec_with_agent_runtime() {
     if std::env::var_os("ZENOH_RUNTIME").is_some() {
         return;
     }
-    let exe = match std::env::current_exe() {
-        Ok(exe) => exe,
-        Err(e) => {
-            tracing::warn!(error = %e, "own executable not found; Zenoh's default runtimes");
-            return;
-        }
+    // `/proc/self/exe` is this very binary even if its file was replaced since the start.
+    let exe = match std::path::Path::new("/proc/self/exe").exists() {
+        true => std::path::PathBuf::from("/proc/self/exe"),
+        false => match std::env::current_exe() {
+            Ok(exe) => exe,
+            Err(e) => {
+                tracing::error!(error = %e, "own executable not found; Zenoh's default runtimes");
+                return;
+            }
+        },
     };
     let mut argv = std::env::args_os();
     let mut cmd = std::process::Command::new(exe);
@@ -56,7 +60,7 @@ fn exec_with_agent_runtime() {
         .args(argv)
         .env("ZENOH_RUNTIME", AGENT_ZENOH_RUNTIME)
         .exec();
-    tracing::warn!(error = %err, "re-exec with one Zenoh runtime failed; Zenoh's defaults");
+    tracing::error!(error = %err, "re-exec with one Zenoh runtime failed; Zenoh's defaults");
 }
 
 /// Runs one arm; prints its report as one line of JSON; exit 5 if it faulted.
