@@ -557,9 +557,23 @@ fn an_agent_runs_zenoh_on_one_worker_unless_told_otherwise() {
     let c = cell(path);
     let m = hub(&c);
     let endpoint = m.endpoint().unwrap().to_string();
+    // `armada agent` with the test runner's ZENOH_RUNTIME removed, or set to `runtime`.
+    let agent = |runtime: Option<&str>| {
+        let mut cmd = std::process::Command::new(armada_e2e::armada_bin());
+        cmd.args(["agent", "--cell", path, "--arm", "east"])
+            .args(["--connect", &endpoint, "--start-timeout", "20"])
+            .env("ARMADA_LOG", "error")
+            .current_dir(workspace_root())
+            .stdout(std::process::Stdio::null());
+        match runtime {
+            Some(r) => cmd.env("ZENOH_RUNTIME", r),
+            None => cmd.env_remove("ZENOH_RUNTIME"),
+        };
+        cmd.spawn().unwrap()
+    };
     // Re-executed in place: the same pid, now with the agent's runtime layout.
-    let own = Process::agent(path, "east", &endpoint, &[]).unwrap();
-    let pid = own.child.id();
+    let mut own = agent(None);
+    let pid = own.id();
     let deadline = Instant::now() + Duration::from_secs(20);
     let mut names = Vec::new();
     while Instant::now() < deadline {
@@ -589,25 +603,11 @@ fn an_agent_runs_zenoh_on_one_worker_unless_told_otherwise() {
         others.is_empty() && names.iter().any(|n| n == "net-0"),
         "Zenoh threads of the agent: {names:?}"
     );
-    drop(own);
+    let _ = own.kill();
+    let _ = own.wait();
 
     // A layout given by the operator is kept (here Zenoh's own defaults: two rx workers).
-    let mut cmd = std::process::Command::new(armada_e2e::armada_bin());
-    cmd.args([
-        "agent",
-        "--cell",
-        path,
-        "--arm",
-        "east",
-        "--connect",
-        &endpoint,
-    ])
-    .args(["--start-timeout", "20"])
-    .env("ZENOH_RUNTIME", "()")
-    .env("ARMADA_LOG", "error")
-    .current_dir(workspace_root())
-    .stdout(std::process::Stdio::null());
-    let mut child = cmd.spawn().unwrap();
+    let mut child = agent(Some("()"));
     let deadline = Instant::now() + Duration::from_secs(20);
     let mut names = Vec::new();
     while Instant::now() < deadline {

@@ -77,14 +77,18 @@ fn hostile_packets_are_counted_and_dropped_while_the_group_runs() {
             let mut b = valid.clone();
             let at = rng.random_range(7..b.len());
             b[at] ^= 1 << rng.random_range(0..8);
-            // Keep it invalid: a NaN in the x translation (or a truncated frame).
+            // Keep it invalid: a truncated frame, or (when the flipped bit still decodes, as
+            // a flip in a float's low bits does) one trailing byte. A valid sample with a
+            // wrong pose is not what this test sends: the slave would follow it.
             if rng.random_bool(0.5) {
                 b.truncate(at);
-            } else {
-                let nan = f64::NAN.to_le_bytes();
-                let len = b.len();
-                b[len - 80..len - 72].copy_from_slice(&nan);
+            } else if armada_protocol::decode(&b).is_ok() {
+                b.push(0);
             }
+            assert!(
+                armada_protocol::decode(&b).is_err(),
+                "packet {i} would decode"
+            );
             b
         };
         hub.send_raw("m", Stream::PosePlanned, &bytes).unwrap();
