@@ -162,9 +162,10 @@ const QUIET_MAX: usize = 4096;
 enum Sink {
     /// Into the control loop's channel, waking it (commands, status, anything urgent).
     Wake(mpsc::Sender<Event>),
-    /// Into a queue the control loop takes at its next period without being woken: leader
-    /// samples of an arm nobody follows. With preview they are needed `preview` periods after
-    /// they arrive, and not waking the loop for each saves a thread wake-up per sample.
+    /// Into a queue the control loop takes at its next period without being woken: the
+    /// leader's planned samples of an arm nobody follows, and any leader's measured samples.
+    /// With preview they are needed `preview` periods after they arrive (measured ones are
+    /// used at the tick), and not waking the loop for each saves a thread wake-up per sample.
     Quiet(Arc<std::sync::Mutex<VecDeque<Event>>>),
 }
 
