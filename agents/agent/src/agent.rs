@@ -87,7 +87,7 @@ impl AgentConfig {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum Outcome {
     /// The coordinated phase completed and the group was shut down (or lingered out).
@@ -104,7 +104,7 @@ pub enum Outcome {
 }
 
 /// What an agent reports at exit.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunReport {
     /// The arm.
     pub arm: String,
