@@ -25,7 +25,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use zenoh::Wait;
 
 use crate::clock::{add_seconds, seconds_between, unix_nanos};
-use crate::driver::{ArmDriver, SimServo, SimServoConfig};
+use crate::drivers::{ArmDriver, SimServo, SimServoConfig};
 use crate::error::{AgentError, zenoh_err};
 use crate::schedule::Schedule;
 use crate::security::SessionSecurity;
@@ -1452,14 +1452,14 @@ impl Agent {
             }
             _ => self.prev_q.clone(),
         };
-        self.apply(&q);
+        self.apply(&q, w);
         self.check_peers(w);
         self.publish_status(false);
     }
 
     /// Commands the driver, then publishes what it measures.
-    fn apply(&mut self, q: &[f64]) {
-        if let Err(e) = self.driver.command(q, self.period)
+    fn apply(&mut self, q: &[f64], w: u64) {
+        if let Err(e) = self.driver.command(q, w)
             && self.fault.is_none()
         {
             self.raise(FaultCode::Driver, e.to_string());

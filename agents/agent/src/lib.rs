@@ -36,7 +36,7 @@
 
 mod agent;
 mod clock;
-mod driver;
+pub mod drivers;
 mod error;
 mod monitor;
 mod schedule;
@@ -48,7 +48,7 @@ mod wire;
 
 pub use agent::{AgentConfig, BRAKE_TIME, JOINTS_PERIOD, Outcome, RunReport, run};
 pub use clock::unix_nanos;
-pub use driver::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
+pub use drivers::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 pub use error::AgentError;
 pub use monitor::{Log, Monitor, Received};
 pub use schedule::Schedule;

@@ -1,62 +1,16 @@
-//! The hardware seam: an [`ArmDriver`] trait, and [`SimServo`], the simulated arm every agent
-//! drives by default.
-//!
-//! Real drivers (a vendor's streaming interface, ros2_control, EtherCAT) implement the same
-//! trait in their own crates; the agent runtime only ever talks to the trait.
+//! [`SimServo`]: the simulated arm every agent drives unless its cell says otherwise.
+
+use std::time::Duration;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// Measured joint state.
-#[derive(Debug, Clone, PartialEq)]
-pub struct JointState {
-    /// Positions, rad (or m).
-    pub positions: Vec<f64>,
-    /// Velocities, rad/s (or m/s).
-    pub velocities: Vec<f64>,
-}
+use super::{ArmDriver, DriverError, JointState};
+use crate::clock::seconds_between;
 
-/// What a driver can fail with.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum DriverError {
-    /// The command has the wrong number of joints.
-    #[error("driver expects {expected} joints, got {got}")]
-    WrongJointCount {
-        /// Joints of the arm.
-        expected: usize,
-        /// Joints given.
-        got: usize,
-    },
-    /// A commanded value is not finite.
-    #[error("commanded joint {joint} is not finite")]
-    NonFinite {
-        /// 0-based joint index.
-        joint: usize,
-    },
-    /// The driver is stopped and accepts no commands until restarted.
-    #[error("driver is stopped")]
-    Stopped,
-}
-
-/// An arm that takes joint position commands at the control rate.
-///
-/// The agent calls [`ArmDriver::command`] once per control period with the joint vector the arm
-/// must reach at the current period's time stamp, then [`ArmDriver::read`] for the measured state
-/// it publishes. `stop` brings the arm to a standstill where it is and refuses further commands.
-pub trait ArmDriver: Send {
-    /// Number of joints.
-    fn dof(&self) -> usize;
-    /// Commands joint positions for the current control period; `dt` is the period, s.
-    fn command(&mut self, positions: &[f64], dt: f64) -> Result<(), DriverError>;
-    /// The measured joint state now.
-    fn read(&mut self) -> JointState;
-    /// Stops the arm where it is (e.g. on shutdown); later commands fail with `Stopped`.
-    fn stop(&mut self);
-    /// An external displacement of the joints (a push, a jog) on top of what is commanded; the
-    /// simulated driver adds it to its physical position. Real arms ignore it.
-    fn set_external_offset(&mut self, _offset: &[f64]) {}
-}
+/// Longest interval one command integrates over, s: a stalled caller does not make the servo
+/// jump (it catches up over the next commands).
+const MAX_STEP: f64 = 0.1;
 
 /// Settings of the simulated servo.
 #[derive(Debug, Clone, PartialEq)]
@@ -99,7 +53,9 @@ pub struct SimServo {
     pending: std::collections::VecDeque<(f64, Vec<f64>, Vec<f64>)>,
     target: Vec<f64>,
     target_velocity: Vec<f64>,
-    last_command: Option<Vec<f64>>,
+    last_command: Option<(Vec<f64>, u64)>,
+    /// The time the state describes (the newest command's execution time), ns.
+    now: u64,
     stopped: bool,
     rng: ChaCha8Rng,
 }
@@ -116,6 +72,7 @@ impl SimServo {
             target: start.to_vec(),
             target_velocity: vec![0.0; start.len()],
             last_command: None,
+            now: crate::clock::unix_nanos(),
             stopped: false,
             cfg,
             rng,
@@ -162,7 +119,11 @@ impl ArmDriver for SimServo {
         self.q.len()
     }
 
-    fn command(&mut self, positions: &[f64], dt: f64) -> Result<(), DriverError> {
+    fn connect(&mut self, _timeout: Duration) -> Result<JointState, DriverError> {
+        Ok(self.read())
+    }
+
+    fn command(&mut self, positions: &[f64], at: u64) -> Result<(), DriverError> {
         if self.stopped {
             return Err(DriverError::Stopped);
         }
@@ -177,18 +138,23 @@ impl ArmDriver for SimServo {
         }
         // Velocity feed-forward from successive commands (the target moves linearly between
         // them, so the servo is given the target's position at the middle of the period).
-        let velocity: Vec<f64> = match &self.last_command {
-            Some(last) if dt > 0.0 => positions
-                .iter()
-                .zip(last)
-                .map(|(p, l)| (p - l) / dt)
-                .collect(),
-            _ => vec![0.0; positions.len()],
+        let (velocity, dt): (Vec<f64>, f64) = match &self.last_command {
+            Some((last, t)) if at > *t => {
+                let dt = seconds_between(*t, at);
+                let v = positions
+                    .iter()
+                    .zip(last)
+                    .map(|(p, l)| (p - l) / dt)
+                    .collect();
+                (v, dt.min(MAX_STEP))
+            }
+            _ => (vec![0.0; positions.len()], 0.0),
         };
-        self.last_command = Some(positions.to_vec());
+        self.last_command = Some((positions.to_vec(), at));
+        self.now = self.now.max(at);
         self.pending
             .push_back((self.cfg.delay, positions.to_vec(), velocity));
-        self.integrate(dt.max(0.0));
+        self.integrate(dt);
         Ok(())
     }
 
@@ -200,7 +166,16 @@ impl ArmDriver for SimServo {
         JointState {
             positions,
             velocities: self.qd.clone(),
+            stamp: self.now,
         }
+    }
+
+    fn health(&self) -> Result<(), DriverError> {
+        Ok(())
+    }
+
+    fn delay(&self) -> f64 {
+        self.cfg.delay
     }
 
     fn stop(&mut self) {
@@ -232,16 +207,18 @@ mod tests {
             },
         );
         let dt = 0.005;
+        let at = |k: u64| 1_000_000_000 + k * 5_000_000;
+        s.command(&[0.0], at(0)).unwrap();
         for k in 1..=200 {
-            s.command(&[0.5 * (k as f64 * dt)], dt).unwrap();
+            s.command(&[0.5 * (k as f64 * dt)], at(k)).unwrap();
         }
         let q = s.read().positions[0];
         // With velocity feed-forward a ramp is tracked with only the command delay as lag
         // (without it a 25 Hz servo would lag by 2ζ/ω·v ≈ 6 mrad here).
         let expected = 0.5 - 0.5 * 0.001;
         assert!((q - expected).abs() < 2e-3, "{q} vs {expected}");
-        for _ in 0..200 {
-            s.command(&[0.5], dt).unwrap();
+        for k in 201..=400 {
+            s.command(&[0.5], at(k)).unwrap();
         }
         assert!((s.read().positions[0] - 0.5).abs() < 1e-6);
     }
@@ -250,15 +227,15 @@ mod tests {
     fn bad_commands_are_refused() {
         let mut s = SimServo::new(&[0.0, 0.0], SimServoConfig::default());
         assert!(matches!(
-            s.command(&[0.0], 0.005),
+            s.command(&[0.0], 5_000_000),
             Err(DriverError::WrongJointCount { .. })
         ));
         assert!(matches!(
-            s.command(&[0.0, f64::NAN], 0.005),
+            s.command(&[0.0, f64::NAN], 5_000_000),
             Err(DriverError::NonFinite { joint: 1 })
         ));
         s.stop();
-        assert_eq!(s.command(&[0.0, 0.0], 0.005), Err(DriverError::Stopped));
+        assert_eq!(s.command(&[0.0, 0.0], 5_000_000), Err(DriverError::Stopped));
     }
 
     #[test]

@@ -1,0 +1,112 @@
+//! The hardware seam: the [`ArmDriver`] trait every arm is driven through, and the drivers
+//! that implement it.
+//!
+//! - [`SimServo`] (`sim.rs`): the simulated arm every cell drives unless its `driver` table says
+//!   otherwise.
+//!
+//! A driver owns the link to one arm. The agent talks to it in four verbs, in this order:
+//! [`connect`](ArmDriver::connect) (wait for the arm's first state), then every control period
+//! [`command`](ArmDriver::command) (the joints the arm must reach at a wall-clock execution
+//! time) and [`read`](ArmDriver::read) (the latest measured state, stamped with the time it
+//! describes), with [`health`](ArmDriver::health) asked each period, and finally
+//! [`stop`](ArmDriver::stop). A driver that talks to a controller on its own cycle (ABB EGM at
+//! 4 ms, UR RTDE at 2 ms) samples the stamped commands it was given at that cycle's times.
+
+mod sim;
+
+use std::time::Duration;
+
+pub use sim::{SimServo, SimServoConfig};
+
+/// Measured joint state, stamped with the wall-clock time it describes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointState {
+    /// Positions, rad (or m).
+    pub positions: Vec<f64>,
+    /// Velocities, rad/s (or m/s).
+    pub velocities: Vec<f64>,
+    /// The time the state describes, ns since the Unix epoch.
+    pub stamp: u64,
+}
+
+/// What a driver can fail with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DriverError {
+    /// The command has the wrong number of joints.
+    #[error("driver expects {expected} joints, got {got}")]
+    WrongJointCount {
+        /// Joints of the arm.
+        expected: usize,
+        /// Joints given.
+        got: usize,
+    },
+    /// A commanded value is not finite.
+    #[error("commanded joint {joint} is not finite")]
+    NonFinite {
+        /// 0-based joint index.
+        joint: usize,
+    },
+    /// The driver is stopped and accepts no commands until restarted.
+    #[error("driver is stopped")]
+    Stopped,
+    /// The arm sent no state within the time allowed.
+    #[error("no state from the arm within {seconds} s ({detail})")]
+    Silent {
+        /// How long the driver waited, s.
+        seconds: f64,
+        /// What it was waiting on (a port, a host).
+        detail: String,
+    },
+    /// The arm or its controller reports that it cannot move (motors off, a protective stop,
+    /// its program stopped).
+    #[error("the arm cannot move: {reason}")]
+    Arm {
+        /// The controller's reason, as it reported it.
+        reason: String,
+    },
+    /// The link to the controller failed (a socket error).
+    #[error("link to the controller: {what}: {detail}")]
+    Link {
+        /// What was being done.
+        what: &'static str,
+        /// The operating system's message.
+        detail: String,
+    },
+}
+
+/// An arm that takes joint position commands stamped with their execution time.
+///
+/// Each call's contract:
+/// - [`connect`](Self::connect) blocks until the arm's first state arrives (at most `timeout`)
+///   and returns it; the agent is not ready before it returns.
+/// - [`command`](Self::command) gives the joints the arm must be at at wall-clock time `at`.
+///   Successive calls carry increasing `at`; a driver on its own cycle interpolates between
+///   them and never extrapolates past the newest.
+/// - [`read`](Self::read) returns the newest measured state, stamped with the time it describes.
+/// - [`health`](Self::health) is `Ok` while the arm can follow commands, and the reason once it
+///   cannot (the agent then faults with [`DriverError`]'s text).
+/// - [`stop`](Self::stop) brings the arm to a controlled standstill where it is; later commands
+///   fail with [`DriverError::Stopped`]. The agent brakes along the path before it stops.
+pub trait ArmDriver: Send {
+    /// Number of joints.
+    fn dof(&self) -> usize;
+    /// Waits for the arm's first state (at most `timeout`) and returns it.
+    fn connect(&mut self, timeout: Duration) -> Result<JointState, DriverError>;
+    /// Commands the joints the arm must reach at `at`, ns since the Unix epoch.
+    fn command(&mut self, positions: &[f64], at: u64) -> Result<(), DriverError>;
+    /// The newest measured joint state.
+    fn read(&mut self) -> JointState;
+    /// `Ok` while the arm follows commands; the reason once it cannot.
+    fn health(&self) -> Result<(), DriverError>;
+    /// Stops the arm where it is; later commands fail with `Stopped`.
+    fn stop(&mut self);
+    /// The time from a command's execution time to the arm's measured motion, s (a filter, a
+    /// lookahead, a servo delay). The agent commands this much ahead.
+    fn delay(&self) -> f64 {
+        0.0
+    }
+    /// An external displacement of the joints (a push, a jog) on top of what is commanded; the
+    /// simulated driver adds it to its physical position. Real arms ignore it.
+    fn set_external_offset(&mut self, _offset: &[f64]) {}
+}
