@@ -118,15 +118,12 @@ pub enum AgentError {
         /// What went wrong.
         detail: String,
     },
-    /// The arm faulted (the group holds); the run ends with this error.
-    #[error("arm `{arm}` faulted ({code}): {reason}")]
-    Faulted {
-        /// The arm.
-        arm: String,
-        /// Fault class name (see `armada_protocol::FaultCode::as_str`).
-        code: &'static str,
-        /// Details.
-        reason: String,
+    /// Test fault injection (`AgentConfig::crash_at`): the agent stopped at once, as a crash
+    /// would, without braking or telling the group (its peers see its liveliness go).
+    #[error("crashed on purpose at phase {phase:.3} s (test fault injection)")]
+    InjectedCrash {
+        /// The phase time reached, s.
+        phase: f64,
     },
 }
 

@@ -36,21 +36,31 @@
 
 mod agent;
 mod clock;
+mod control;
+mod ctx;
 pub mod drivers;
 mod error;
+mod events;
+mod faults;
 mod monitor;
+mod report;
+mod role;
 mod schedule;
 mod security;
 mod session;
 mod stats;
+mod telemetry;
 pub mod timing;
 mod wire;
+mod wiring;
 
-pub use agent::{AgentConfig, BRAKE_TIME, JOINTS_PERIOD, Outcome, RunReport, run};
+pub use agent::{AgentConfig, run};
 pub use clock::unix_nanos;
 pub use drivers::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 pub use error::AgentError;
 pub use monitor::{Log, Monitor, Received};
+pub use report::{Outcome, RunReport};
+pub use schedule::BRAKE_TIME;
 pub use schedule::Schedule;
 pub use security::{DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates};
 pub use session::{
@@ -58,4 +68,5 @@ pub use session::{
     free_loopback_secure_endpoint,
 };
 pub use stats::{MAX_SAMPLES, RESERVOIR, Samples, Summary};
+pub use telemetry::JOINTS_PERIOD;
 pub use wire::{from_wire_pose, to_wire_pose};

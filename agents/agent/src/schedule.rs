@@ -3,6 +3,9 @@
 //! resume ramps it back, a speed request caps it — always with a linear rate ramp, so joint
 //! accelerations stay bounded.
 
+/// Time a full stop from rate 1 (or a restart to it) takes, s.
+pub const BRAKE_TIME: f64 = 0.3;
+
 /// Phase rate as a function of wall time: linear ramp from `r0` to `r1`, then constant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Schedule {

@@ -31,6 +31,7 @@
 //! # Ok(()) }
 //! ```
 
+mod angle;
 mod chain;
 mod error;
 mod solver;
@@ -40,9 +41,10 @@ pub mod numeric;
 pub mod opw;
 pub mod ur;
 
+pub use angle::wrap_to_pi;
 pub use chain::{Chain, Joint, JointKind, JointLimits, manipulability, min_singular_value};
 pub use error::KinematicsError;
-pub use solver::{IkSolver, SolverKind, max_joint_step, wrap_to_pi};
+pub use solver::{IkSolver, SolverKind, max_joint_step};
 
 /// Largest number of joints a chain may have (a bound that lets the hot path avoid the heap).
 pub const MAX_DOF: usize = 12;

@@ -26,7 +26,7 @@
 //! assert!(n > 0 && n <= 8);
 //! ```
 
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
@@ -34,6 +34,7 @@ use nalgebra::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::angle::wrap_to_pi;
 use crate::{Chain, JointKind};
 
 /// Why a chain was not accepted as an OPW arm (logged when the solver falls back to numeric IK).
@@ -184,7 +185,7 @@ impl OpwParameters {
     /// `qi = signs[i] · (θi − offsets[i])`.
     #[inline]
     pub fn joint_values(&self, theta: &[f64; 6]) -> [f64; 6] {
-        std::array::from_fn(|i| wrap(self.signs[i] * (theta[i] - self.offsets[i])))
+        std::array::from_fn(|i| wrap_to_pi(self.signs[i] * (theta[i] - self.offsets[i])))
     }
 }
 
@@ -274,7 +275,7 @@ impl OpwModel {
         let mut second = f64::INFINITY;
         for (i, b) in arm.branches[..arm.n].iter().enumerate() {
             let step = (0..3)
-                .map(|j| wrap(b.th[j] - theta_prev[j]).abs())
+                .map(|j| wrap_to_pi(b.th[j] - theta_prev[j]).abs())
                 .fold(0.0, f64::max);
             if step < best.1 {
                 second = best.1;
@@ -582,29 +583,6 @@ const ATAN_POLY: [f64; 11] = [
     0.021_163_217_481_242_648,
 ];
 
-/// Wraps an angle to (−π, π] (fast path for the few-turn values the solvers produce).
-#[inline]
-pub(crate) fn wrap(a: f64) -> f64 {
-    if a > -PI && a <= PI {
-        return a;
-    }
-    if !a.is_finite() {
-        return a;
-    }
-    let mut w = a;
-    if w.abs() < 16.0 * PI {
-        while w > PI {
-            w -= TAU;
-        }
-        while w <= -PI {
-            w += TAU;
-        }
-        return w;
-    }
-    w = (a + PI).rem_euclid(TAU) - PI;
-    if w <= -PI { w + TAU } else { w }
-}
-
 /// An isometry from a translation and a rotation matrix that is orthonormal to rounding.
 #[inline]
 pub(crate) fn iso_from(pos: Vector3<f64>, r: Matrix3<f64>) -> Isometry3<f64> {
@@ -890,7 +868,7 @@ fn extract_with(
         c2,
         c3,
         c4,
-        offsets: theta0.map(wrap),
+        offsets: theta0.map(wrap_to_pi),
         signs: [s1, s2, s3, s4, s5, s6],
     };
     let flange = fk_model(&params, &params.offsets).inverse() * tip_local;
@@ -904,6 +882,7 @@ fn extract_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::TAU;
 
     /// The published sets plus synthetic ones with a lateral offset b (and a1 = a2 = 0).
     fn sets() -> [(&'static str, OpwParameters); 8] {
@@ -930,7 +909,7 @@ mod tests {
     fn wrapped_gap(a: &[f64; 6], b: &[f64; 6]) -> f64 {
         a.iter()
             .zip(b)
-            .map(|(x, y)| wrap(x - y).abs())
+            .map(|(x, y)| wrap_to_pi(x - y).abs())
             .fold(0.0, f64::max)
     }
 
@@ -1142,10 +1121,10 @@ mod tests {
 
     #[test]
     fn wrap_is_half_open() {
-        assert_eq!(wrap(PI), PI);
-        assert_eq!(wrap(-PI), PI);
-        assert!((wrap(3.0 * PI + 0.1) - (-PI + 0.1)).abs() < 1e-12);
-        assert!((wrap(-7.0 * TAU + 0.2) - 0.2).abs() < 1e-12);
-        assert!((wrap(1e6) - (1e6 - (1e6 / TAU).round() * TAU)).abs() < 1e-6);
+        assert_eq!(wrap_to_pi(PI), PI);
+        assert_eq!(wrap_to_pi(-PI), PI);
+        assert!((wrap_to_pi(3.0 * PI + 0.1) - (-PI + 0.1)).abs() < 1e-12);
+        assert!((wrap_to_pi(-7.0 * TAU + 0.2) - 0.2).abs() < 1e-12);
+        assert!((wrap_to_pi(1e6) - (1e6 - (1e6 / TAU).round() * TAU)).abs() < 1e-6);
     }
 }

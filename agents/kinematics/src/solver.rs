@@ -1,9 +1,10 @@
 //! [`IkSolver`]: choosing, proving and running the right IK for a chain, with branch continuity.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 use nalgebra::Isometry3;
 
+use crate::angle::wrap_to_pi;
 use crate::chain::{Chain, JointKind};
 use crate::numeric::{self, NumericConfig};
 use crate::opw::OpwModel;
@@ -69,20 +70,6 @@ struct JointRange {
     /// The range (with its tolerance) spans a turn or more: a value may have several
     /// 2π-equivalents in it.
     multi_turn: bool,
-}
-
-/// Wraps an angle to (−π, π].
-#[inline]
-pub fn wrap_to_pi(a: f64) -> f64 {
-    // `round` instead of `rem_euclid`: no fmod on the hot path.
-    let w = a - TAU * (a / TAU).round();
-    if w <= -PI {
-        w + TAU
-    } else if w > PI {
-        w - TAU
-    } else {
-        w
-    }
 }
 
 /// The largest single-joint move between two joint vectors and the joint that makes it.
@@ -606,6 +593,7 @@ impl IkSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn wrap_is_half_open_and_exact_for_small_angles() {

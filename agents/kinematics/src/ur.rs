@@ -30,9 +30,10 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::Chain;
+use crate::angle::wrap_to_pi;
 use crate::opw::{
     DIR_TOL, LEN_TOL, axes_at_zero, base_axis, clamp_unit, closest_points, iso_from, prove, rot_z,
-    sign_or, unit_angle, wrap,
+    sign_or, unit_angle,
 };
 
 /// Why a chain was not accepted as a UR-type arm (logged when the solver falls back).
@@ -126,7 +127,7 @@ impl UrParameters {
     /// Chain joint values of DH angles θ, each wrapped to (−π, π].
     #[inline]
     pub fn joint_values(&self, theta: &[f64; 6]) -> [f64; 6] {
-        std::array::from_fn(|i| wrap(self.signs[i] * (theta[i] - self.offsets[i])))
+        std::array::from_fn(|i| wrap_to_pi(self.signs[i] * (theta[i] - self.offsets[i])))
     }
 
     fn dh(&self) -> [(f64, f64, f64, f64); 6] {
@@ -477,7 +478,7 @@ fn extract(chain: &Chain) -> Result<UrModel, String> {
         d4,
         d5,
         d6,
-        offsets: theta0.map(wrap),
+        offsets: theta0.map(wrap_to_pi),
         signs,
     };
     let flange = fk_model(&params, &params.offsets).inverse() * tip_local;
@@ -506,7 +507,7 @@ mod tests {
     fn wrapped_gap(a: &[f64; 6], b: &[f64; 6]) -> f64 {
         a.iter()
             .zip(b)
-            .map(|(x, y)| wrap(x - y).abs())
+            .map(|(x, y)| wrap_to_pi(x - y).abs())
             .fold(0.0, f64::max)
     }
 
@@ -609,7 +610,7 @@ mod tests {
                         // Only the generating shoulder branch is singular.
                         if model.wrist_singular(s, 1e-9) {
                             singular += 1;
-                            assert!(wrap(s[5] - hint).abs() < 1e-12);
+                            assert!(wrap_to_pi(s[5] - hint).abs() < 1e-12);
                         }
                     }
                     assert!(singular >= 1, "{name}: no singular solution");

@@ -77,7 +77,15 @@ pub fn run(args: &AgentArgs) -> anyhow::Result<()> {
     cfg.timing = args.timing.clone();
     cfg.follow_latest = args.follow_latest;
     let stop = AtomicBool::new(false);
-    let report = armada_agent::run(&cfg, &stop)?;
+    let report = match armada_agent::run(&cfg, &stop) {
+        Ok(report) => report,
+        Err(e @ armada_agent::AgentError::InjectedCrash { .. }) => {
+            // The crash the tests asked for: no report, the status a crashing process has.
+            tracing::error!("{e}");
+            std::process::exit(101);
+        }
+        Err(e) => return Err(e.into()),
+    };
     println!("{}", serde_json::to_string(&report)?);
     if let Outcome::Faulted { code, reason } = &report.outcome {
         return Err(anyhow::Error::new(Faulted(format!(

@@ -1,0 +1,348 @@
+//! The control loop: it waits for each period's tick on the group's grid, hands every event
+//! from the network to the role (or to the shared context), runs the role's tick, commands
+//! the driver and publishes telemetry, and ends the run when the group is done.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use armada_protocol::{ArmState, Command, FaultCode, GroupCommand};
+
+use crate::clock::unix_nanos;
+use crate::ctx::{Ctx, Disturbance};
+use crate::events::{Event, Inbox};
+use crate::faults::Mode;
+use crate::report::Outcome;
+use crate::role::follower::Follower;
+use crate::role::master::Master;
+use crate::wiring::Answers;
+
+/// What this agent does in the group.
+pub(crate) enum Role {
+    /// Runs the group's time law and publishes the planned path.
+    Master(Master),
+    /// Derives its path from its leader's.
+    Follower(Follower),
+}
+
+impl Role {
+    /// Whether this arm's leader can no longer be followed (never, for the master).
+    fn leader_lost(&self, ctx: &Ctx) -> bool {
+        match self {
+            Role::Master(_) => false,
+            Role::Follower(f) => f.leader_lost(ctx),
+        }
+    }
+
+    /// Brakes for a hold that began.
+    fn brake_pending(&mut self, ctx: &mut Ctx) {
+        let Some(h) = ctx.pending_hold.take() else {
+            return;
+        };
+        match self {
+            Role::Master(m) => m.brake(ctx),
+            Role::Follower(f) => f.brake(ctx, h.local),
+        }
+    }
+}
+
+/// Limits and test fault injection of the loop.
+#[derive(Debug, Clone)]
+pub(crate) struct LoopSettings {
+    /// How long to wait for the start before faulting.
+    pub start_timeout: Duration,
+    /// How long to stay up once finished or faulted.
+    pub linger: Duration,
+    /// Fault injection: at this phase stop publishing and commanding (a hung agent).
+    pub hang_at: Option<f64>,
+    /// Fault injection: at this phase end the run at once, as a crash would.
+    pub crash_at: Option<f64>,
+}
+
+/// How the loop ended.
+pub(crate) enum Exit {
+    /// The run ended (finished, shut down, faulted, or lingered out).
+    Ended(Outcome),
+    /// Fault injection: a crash at this phase.
+    Crash(f64),
+}
+
+/// Handles one event from the network, then brakes for any hold it began.
+fn on_event(ctx: &mut Ctx, role: &mut Role, ev: Event) {
+    match ev {
+        Event::LeaderPlanned(p, received) => {
+            if let Role::Follower(f) = role {
+                f.on_planned(ctx, &p, received);
+            }
+        }
+        Event::LeaderMeasured(p, received) => {
+            if let Role::Follower(f) = role {
+                f.on_measured(ctx, &p, received);
+            }
+        }
+        Event::Command(c) => on_command(ctx, role, c),
+        Event::Status(s) => {
+            let Some(i) = ctx.index_of(s.arm.as_str()) else {
+                return;
+            };
+            if i != ctx.me
+                && let ArmState::Fault { code, reason } = &s.state
+            {
+                let why = format!("arm {} faulted ({}): {reason}", s.arm, code.as_str());
+                if ctx.start_at.is_some()
+                    && !matches!(ctx.group.mode(), Mode::Holding { .. } | Mode::Finished)
+                {
+                    // Judged on the statuses before this one: a leader's own fault arrives
+                    // again as its hold command, which then finds it faulted.
+                    let local = role.leader_lost(ctx);
+                    ctx.hold(why, local);
+                } else if ctx.start_at.is_none() && matches!(role, Role::Master(_)) {
+                    tracing::warn!(arm = s.arm.as_str(), code = code.as_str(), %reason, "peer cannot start");
+                }
+            }
+            ctx.statuses[i] = Some(s.state);
+        }
+        Event::Speed(s) => {
+            if let Role::Master(m) = role {
+                m.on_speed(ctx, &s);
+            }
+        }
+        Event::Alive(arm, up) => on_alive(ctx, role, &arm, up),
+        Event::Calibration(c) => {
+            if let (Role::Master(m), Some(i)) = (&mut *role, ctx.index_of(c.arm.as_str())) {
+                m.on_calibration(i, c.hash);
+            }
+        }
+    }
+    role.brake_pending(ctx);
+}
+
+/// An arm's liveliness token came or went; one that goes during the run stops the group.
+fn on_alive(ctx: &mut Ctx, role: &mut Role, arm: &str, up: bool) {
+    let Some(i) = ctx.index_of(arm) else {
+        return;
+    };
+    ctx.alive[i] = up;
+    if up || ctx.start_at.is_none() || *ctx.group.mode() == Mode::Finished {
+        return;
+    }
+    if matches!(ctx.statuses[i], Some(ArmState::Finished)) {
+        return;
+    }
+    let why = format!("arm {arm} left the group (its liveliness token is gone)");
+    match role {
+        Role::Follower(f) if f.leader() == i => ctx.raise(FaultCode::PeerExited, why),
+        Role::Master(_) => ctx.raise(FaultCode::PeerExited, why),
+        Role::Follower(_) => ctx.hold(why, false),
+    }
+}
+
+/// A group command.
+fn on_command(ctx: &mut Ctx, role: &mut Role, c: GroupCommand) {
+    match c.command {
+        Command::Start { at_unix_nanos } => {
+            if ctx.start_at.is_none() && ctx.group.fault().is_none() && ctx.ready() {
+                ctx.start_at = Some(at_unix_nanos);
+                if let Role::Master(m) = role {
+                    m.on_start(ctx);
+                }
+                tracing::info!(at = at_unix_nanos, "start");
+            }
+        }
+        Command::Hold { reason } => {
+            if ctx.start_at.is_some() {
+                let local = role.leader_lost(ctx);
+                ctx.hold(reason, local);
+            }
+        }
+        Command::Resume => {
+            if !ctx.group.resumable() {
+                return;
+            }
+            if let Role::Master(m) = role
+                && !m.resume(ctx)
+            {
+                return;
+            }
+            ctx.group.resume();
+            ctx.publish_status(true);
+        }
+        Command::Shutdown => ctx.shutdown = true,
+        Command::Disturb {
+            arm,
+            offset,
+            duration,
+        } => {
+            if arm == ctx.id.as_str() {
+                ctx.disturbance = Some(Disturbance {
+                    at: unix_nanos(),
+                    offset,
+                    duration,
+                });
+            }
+        }
+    }
+}
+
+/// One control period at wall time `w`; `Some` when fault injection ends the run.
+fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Option<Exit> {
+    ctx.ticks += 1;
+    let started = ctx.start_at.is_some();
+    if let Some(at) = settings.crash_at
+        && started
+        && ctx.phase >= at
+    {
+        tracing::error!(
+            phase = ctx.phase,
+            "crashing on purpose (test fault injection)"
+        );
+        return Some(Exit::Crash(ctx.phase));
+    }
+    if let Some(at) = settings.hang_at
+        && started
+        && ctx.phase >= at
+    {
+        if !ctx.hung {
+            tracing::error!(
+                phase = ctx.phase,
+                "hanging on purpose (test fault injection)"
+            );
+        }
+        ctx.hung = true;
+    }
+    if ctx.hung {
+        return None;
+    }
+    let (q, solved) = match (ctx.start_at, &mut *role) {
+        (Some(s), Role::Master(m)) if w >= s => m.tick(ctx, w, s),
+        (Some(s), Role::Follower(f)) if w >= s => f.tick(ctx, w),
+        _ => (ctx.prev_q.clone(), false),
+    };
+    role.brake_pending(ctx);
+    ctx.apply(&q, w, solved);
+    if let Role::Master(m) = role {
+        m.check_peers(ctx, w);
+    }
+    role.brake_pending(ctx);
+    ctx.publish_status(false);
+    None
+}
+
+/// The arms that are not ready, and why if they faulted (a peer that refused to start, e.g.
+/// on a calibration mismatch, says so in its status).
+fn not_ready(ctx: &Ctx) -> Vec<String> {
+    ctx.cell
+        .arms
+        .iter()
+        .zip(&ctx.statuses)
+        .filter(|(_, s)| !matches!(s, Some(ArmState::Ready)))
+        .map(|(a, s)| match s {
+            Some(ArmState::Fault { code, reason }) => {
+                format!("{} ({}: {reason})", a.id, code.as_str())
+            }
+            _ => a.id.to_string(),
+        })
+        .collect()
+}
+
+/// Runs the loop until the group is done, a shutdown arrives, `stop` is set, or fault
+/// injection ends it.
+pub(crate) fn run(
+    ctx: &mut Ctx,
+    role: &mut Role,
+    inbox: &mut Inbox,
+    answers: &Answers,
+    session: &zenoh::Session,
+    settings: &LoopSettings,
+    stop: &AtomicBool,
+) -> Exit {
+    let period_ns = ctx.period_ns;
+    let launched = Instant::now();
+    let mut settled_since: Option<Instant> = None;
+    let mut next = unix_nanos() + period_ns;
+    ctx.publish_status(true);
+    loop {
+        // Wait for the tick, handing every arriving event to the loop as it comes.
+        loop {
+            let now = unix_nanos();
+            if now >= next {
+                break;
+            }
+            let wait = Duration::from_nanos((next - now).min(1_000_000));
+            match inbox.rx.recv_timeout(wait) {
+                Ok(ev) => on_event(ctx, role, ev),
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        while let Ok(ev) = inbox.rx.try_recv() {
+            on_event(ctx, role, ev);
+        }
+        for ev in inbox.take_quiet() {
+            on_event(ctx, role, ev);
+        }
+        answers.answer();
+        if stop.load(Ordering::Relaxed) || ctx.shutdown {
+            return Exit::Ended(ctx.group.outcome());
+        }
+        let w = next;
+        if ctx.start_at.is_some() && unix_nanos() > w + period_ns {
+            ctx.missed += 1;
+        }
+        let t0 = Instant::now();
+        if let Some(exit) = tick(ctx, role, w, settings) {
+            return exit;
+        }
+        if ctx.start_at.is_some_and(|s| w >= s) {
+            ctx.stats.compute.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+
+        // The next tick: on the group's grid once a start is known.
+        next = match ctx.start_at {
+            Some(s) if w + period_ns >= s => {
+                let from = (w + 1).max(s);
+                s + (from - s).div_ceil(period_ns) * period_ns
+            }
+            Some(s) if w + period_ns < s && w + 2 * period_ns > s => s,
+            _ => w + period_ns,
+        };
+        let now = unix_nanos();
+        if next + 10 * period_ns < now {
+            // Far behind (the process was stopped): skip ahead instead of bursting. Only
+            // periods of the run count as missed (not waiting for the start).
+            let skipped = (now - next) / period_ns;
+            if ctx.start_at.is_some_and(|s| next >= s) {
+                ctx.missed += skipped;
+            }
+            next += skipped * period_ns;
+        }
+
+        if ctx.start_at.is_none()
+            && let Role::Master(m) = role
+        {
+            m.try_start(ctx, session);
+            role.brake_pending(ctx);
+        }
+        // Bounded waiting: no start in time, or nobody shuts us down after the end.
+        if ctx.start_at.is_none()
+            && ctx.group.fault().is_none()
+            && launched.elapsed() > settings.start_timeout
+        {
+            let reason = format!(
+                "no start within {:.0} s; not ready: {}",
+                settings.start_timeout.as_secs_f64(),
+                not_ready(ctx).join(", ")
+            );
+            ctx.raise(FaultCode::LostPeer, reason);
+            role.brake_pending(ctx);
+        }
+        match (ctx.group.settled(), settled_since) {
+            (true, None) => settled_since = Some(Instant::now()),
+            (true, Some(since)) if since.elapsed() > settings.linger => {
+                return Exit::Ended(ctx.group.outcome());
+            }
+            (false, Some(_)) => settled_since = None,
+            _ => {}
+        }
+    }
+}

@@ -1,0 +1,320 @@
+//! [`Ctx`]: what every role may use — the arm (chain, IK, limits), its plan, the driver, the
+//! publishers, the group as this agent sees it, timing and statistics. It knows nothing of
+//! roles: a role gets `&mut Ctx` on every call.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicU64;
+use std::time::Instant;
+
+use armada_motion::plan::{Setup, tip_target};
+use armada_motion::{Arm, Cell, Plan};
+use armada_protocol::{ArmId, ArmState, CellName, Command, FaultCode};
+use nalgebra::Isometry3;
+
+use crate::drivers::ArmDriver;
+use crate::faults::{Fault, GroupState, HoldStart};
+use crate::stats::Samples;
+use crate::timing::TimingLog;
+use crate::wiring::Out;
+
+/// Joint accelerations beyond this multiple of the cell's limit fault the arm at run time
+/// (preflight checks the plan against the limit itself; the margin absorbs the second
+/// difference of measured-leader noise and period jitter).
+pub(crate) const ACCELERATION_MARGIN: f64 = 1.5;
+
+/// Joint speeds beyond this multiple of the limit fault the arm at run time.
+pub(crate) const VELOCITY_MARGIN: f64 = 1.02;
+
+/// Statistics of a run (bounded reservoirs).
+#[derive(Default)]
+pub(crate) struct Stats {
+    /// Leader sample lead at use, µs.
+    pub lead: Samples,
+    /// Measured leader sample age at receipt, µs.
+    pub age: Samples,
+    /// Control period compute time, µs.
+    pub compute: Samples,
+    /// Coupling law + IK + checks, µs.
+    pub solve: Samples,
+}
+
+/// A requested push on the simulated arm: when, TCP offset (m), duration (s).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Disturbance {
+    /// Start, ns since the epoch.
+    pub at: u64,
+    /// Peak TCP displacement, m.
+    pub offset: [f64; 3],
+    /// Length of the bump, s.
+    pub duration: f64,
+}
+
+/// A solved joint command.
+pub(crate) struct Solved {
+    /// The joints.
+    pub q: Vec<f64>,
+    /// The largest joint speed against its limit (1 = at the limit).
+    pub velocity_ratio: f64,
+}
+
+/// Everything one agent keeps between control periods, apart from its role's state.
+pub(crate) struct Ctx {
+    /// The cell.
+    pub cell: Cell,
+    /// This arm's index in the cell.
+    pub me: usize,
+    /// This arm's id.
+    pub id: ArmId,
+    /// The cell's name.
+    pub cell_name: CellName,
+    /// The preflighted plan (only this arm's joints are kept).
+    pub plan: Plan,
+    /// The master's path and the coupling captured at the start.
+    pub setup: Setup,
+    /// Control period, s.
+    pub period: f64,
+    /// Control period, ns.
+    pub period_ns: u64,
+    /// Periods of preview (0 when streaming without preview).
+    pub preview: u32,
+    /// Periods without data before a stale-data fault.
+    pub deadline: u32,
+    /// Publishers.
+    pub out: Out,
+    /// The arm.
+    pub driver: Box<dyn ArmDriver>,
+    /// The fault/hold state machine.
+    pub group: GroupState,
+    /// A hold that began and that the role has yet to brake for.
+    pub pending_hold: Option<HoldStart>,
+    /// The group's start (ns since the epoch), once known.
+    pub start_at: Option<u64>,
+    /// Phase time reached, s (−∞ before the motion).
+    pub phase: f64,
+    /// Commanded joints of the previous period.
+    pub prev_q: Vec<f64>,
+    /// Commanded joints of the period before (for the acceleration check).
+    pub prev_prev_q: Vec<f64>,
+    /// Periods the last two commands were solved in a row (the acceleration check needs 2).
+    pub solved_in_a_row: u32,
+    /// Which arms' liveliness tokens are present, by index.
+    pub alive: Vec<bool>,
+    /// Each arm's latest status, by index.
+    pub statuses: Vec<Option<ArmState>>,
+    /// Run statistics.
+    pub stats: Stats,
+    /// Packets that failed to decode or validate.
+    pub bad: Arc<AtomicU64>,
+    /// Control periods executed.
+    pub ticks: u64,
+    /// Periods whose tick started more than one period late.
+    pub missed: u64,
+    /// Benchmarks: per-sample timing records.
+    pub timing: Option<TimingLog>,
+    /// Benchmarks: stream without preview.
+    pub follow_latest: bool,
+    /// Fault injection: stopped publishing and commanding.
+    pub hung: bool,
+    /// A shutdown command arrived.
+    pub shutdown: bool,
+    /// A push on the simulated arm, while it lasts.
+    pub disturbance: Option<Disturbance>,
+    /// Status publishing: sequence, last state sent and when.
+    pub status_seq: u64,
+    /// The last state published.
+    pub last_status: Option<ArmState>,
+    /// When it was published.
+    pub last_status_sent: Instant,
+    /// Jacobian storage for the measured twist, reused every period.
+    pub jac: nalgebra::Matrix6xX<f64>,
+}
+
+impl Ctx {
+    /// This arm.
+    pub fn arm(&self) -> &Arm {
+        &self.cell.arms[self.me]
+    }
+
+    /// The last phase of the path, s.
+    pub fn end_phase(&self) -> f64 {
+        self.plan.times.last().copied().unwrap_or(0.0)
+    }
+
+    /// Whether preflight passed (so the arm can start).
+    pub fn ready(&self) -> bool {
+        !self.plan.arms.is_empty()
+    }
+
+    /// Joints of this arm's offline plan at phase `t` (linear between samples).
+    pub fn plan_joints(&self, t: f64) -> Vec<f64> {
+        let Some(ap) = self.plan.arms.get(self.me) else {
+            return self.prev_q.clone();
+        };
+        let times = &self.plan.times;
+        if times.is_empty() || ap.joints.is_empty() {
+            return self.prev_q.clone();
+        }
+        let x = ((t - times[0]) / self.period).clamp(0.0, (times.len() - 1) as f64);
+        let i = (x.floor() as usize).min(times.len() - 1);
+        let j = (i + 1).min(times.len() - 1);
+        let f = x - i as f64;
+        ap.joints[i]
+            .iter()
+            .zip(&ap.joints[j])
+            .map(|(a, b)| a + (b - a) * f)
+            .collect()
+    }
+
+    /// The master path's progress u ∈ [0, 1] at phase `t`.
+    pub fn progress(&self, t: f64) -> f64 {
+        if t < 0.0 {
+            0.0
+        } else {
+            self.setup.path.sample(t, self.plan.time_scale).progress
+        }
+    }
+
+    /// The phase reported in stamps: before the group starts moving, one period before the
+    /// first phase of the run (so no pre-start sample is mistaken for a coordinated one).
+    pub fn published_phase(&self) -> f64 {
+        if self.phase.is_finite() {
+            self.phase
+        } else {
+            -self.plan.approach - self.period
+        }
+    }
+
+    /// Index of arm `id` in the cell.
+    pub fn index_of(&self, id: &str) -> Option<usize> {
+        self.cell.index_of(id)
+    }
+
+    /// Sends `command` to the whole group.
+    pub fn command_group(&mut self, command: Command) {
+        self.out.command(self.id.as_str(), command);
+    }
+
+    /// This arm faults: it holds, tells the group why, and asks everyone to hold. An arm that
+    /// follows a leader brakes on its own plan (it can no longer derive from the leader).
+    pub fn raise(&mut self, code: FaultCode, reason: String) {
+        let follower = !self.arm().is_master();
+        let fault = Fault::new(code, reason.clone());
+        let Some(hold) = self.group.raise(self.id.as_str(), fault, follower) else {
+            return;
+        };
+        tracing::error!(code = code.as_str(), %reason, "fault");
+        if let Some(h) = hold {
+            self.begin_hold(h);
+        }
+        self.publish_status(true);
+        let why = format!("arm {} faulted ({}): {reason}", self.id, code.as_str());
+        self.command_group(Command::Hold { reason: why });
+    }
+
+    /// A fault found by a role.
+    pub fn raise_fault(&mut self, f: Fault) {
+        self.raise(f.code, f.reason);
+    }
+
+    /// Enter a controlled hold, braking along the path (the role brakes: see
+    /// [`Ctx::pending_hold`]).
+    pub fn hold(&mut self, reason: String, local: bool) {
+        if let Some(h) = self.group.hold(reason.clone(), local) {
+            tracing::warn!(%reason, local, "holding");
+            self.begin_hold(h);
+            self.publish_status(true);
+        }
+    }
+
+    fn begin_hold(&mut self, h: HoldStart) {
+        // A group hold that turns local keeps the local request.
+        self.pending_hold = Some(match self.pending_hold {
+            Some(p) if p.local => p,
+            _ => h,
+        });
+    }
+
+    /// Solves IK for a TCP target near the previous command and checks joint speed and
+    /// acceleration against the arm's limits; a violation is returned as the fault to raise.
+    pub fn solve(&mut self, tcp: &Isometry3<f64>, t: f64) -> Result<Solved, Fault> {
+        let arm = &self.cell.arms[self.me];
+        let q = arm
+            .solver
+            .solve_near(&tip_target(arm, tcp), &self.prev_q, None)
+            .map_err(|e| {
+                let code = match e {
+                    armada_kinematics::KinematicsError::JointLimit { .. } => FaultCode::JointLimit,
+                    _ => FaultCode::IkFailure,
+                };
+                Fault::new(code, format!("at t = {t:.3} s: {e}"))
+            })?;
+        let dt = self.period;
+        // Not at the path's end: a run cut short (`until`) stops there at once, by design.
+        let check_acceleration = self.solved_in_a_row >= 2 && t < self.end_phase();
+        let mut ratio = 0.0f64;
+        for (j, joint) in arm.chain().joints().iter().enumerate() {
+            let vmax = joint.limits.velocity;
+            let v = (q[j] - self.prev_q[j]).abs() / dt;
+            if v > vmax * VELOCITY_MARGIN {
+                return Err(Fault::new(
+                    FaultCode::VelocityLimit,
+                    format!(
+                        "joint {} would move at {v:.3} rad/s, limit {vmax:.3} at t = {t:.3} s",
+                        j + 1
+                    ),
+                ));
+            }
+            ratio = ratio.max(v / vmax);
+            if check_acceleration && let Some(&amax) = arm.acceleration.get(j) {
+                let a = (q[j] - 2.0 * self.prev_q[j] + self.prev_prev_q[j]).abs() / (dt * dt);
+                if a > amax * ACCELERATION_MARGIN {
+                    return Err(Fault::new(
+                        FaultCode::AccelerationLimit,
+                        format!(
+                            "joint {} would accelerate at {a:.1} rad/s², limit {amax:.1} at t = {t:.3} s",
+                            j + 1
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(Solved {
+            q,
+            velocity_ratio: ratio,
+        })
+    }
+
+    /// Commands the driver for execution time `w`, then publishes what it measures. `solved`:
+    /// the command came from this period's IK (it counts towards the acceleration check).
+    pub fn apply(&mut self, q: &[f64], w: u64, solved: bool) {
+        if let Err(e) = self.driver.command(q, w) {
+            if self.group.fault().is_none() {
+                self.raise(FaultCode::Driver, e.to_string());
+            }
+        } else if let Err(e) = self.driver.health()
+            && self.group.fault().is_none()
+        {
+            self.raise(FaultCode::Driver, e.to_string());
+        }
+        self.solved_in_a_row = if solved {
+            self.solved_in_a_row.saturating_add(1)
+        } else {
+            0
+        };
+        self.prev_prev_q = std::mem::replace(&mut self.prev_q, q.to_vec());
+        self.publish_measured();
+        if self.out.unencodable > 0 && self.group.fault().is_none() {
+            let n = self.out.unencodable;
+            self.raise(
+                FaultCode::Internal,
+                format!("{n} outgoing message(s) could not be encoded"),
+            );
+        }
+    }
+
+    /// Whether arm `i` is gone or faulted.
+    pub fn gone_or_faulted(&self, i: usize) -> bool {
+        !self.alive.get(i).copied().unwrap_or(false)
+            || matches!(self.statuses.get(i), Some(Some(ArmState::Fault { .. })))
+    }
+}

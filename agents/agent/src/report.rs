@@ -1,0 +1,51 @@
+//! What an agent reports when its run ends.
+
+use crate::stats::Summary;
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    /// The coordinated phase completed and the group was shut down (or lingered out).
+    Finished,
+    /// A shutdown command (or Ctrl-C) ended the run early.
+    Shutdown,
+    /// This arm or the group faulted.
+    Faulted {
+        /// Fault class.
+        code: String,
+        /// Details.
+        reason: String,
+    },
+}
+
+/// What an agent reports at exit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunReport {
+    /// The arm.
+    pub arm: String,
+    /// How the run ended.
+    #[serde(flatten)]
+    pub outcome: Outcome,
+    /// Control periods executed.
+    pub ticks: u64,
+    /// Periods whose tick started more than one period late.
+    pub missed_periods: u64,
+    /// Age of the leader samples when used, µs: execution time minus the time each was
+    /// received for planned samples (how early it arrived, positive = ahead), or receive time
+    /// minus its stamp for measured samples.
+    pub leader_sample_lead_us: Option<Summary>,
+    /// Apparent clock offset to peers, µs: receive time minus send stamp of measured samples
+    /// (transport latency plus clock offset; on one host, latency alone).
+    pub measured_sample_age_us: Option<Summary>,
+    /// Time per control period spent on everything but waiting (coupling law, IK, checks,
+    /// driver, publishing), µs.
+    pub compute_us: Option<Summary>,
+    /// Time per control period spent deriving the pose (coupling law) and solving and checking
+    /// its IK, µs.
+    pub solve_us: Option<Summary>,
+    /// Packets that failed to decode or validate (counted and dropped).
+    pub bad_packets: u64,
+    /// Highest phase time reached, s.
+    pub phase: f64,
+}

@@ -1,0 +1,328 @@
+//! The master's role: it runs the group's time law ([`Schedule`]), publishes its planned TCP
+//! pose `preview` periods ahead of each execution time, starts the group once every arm is
+//! ready and agrees on the calibration, and watches every peer's joint stream.
+
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use armada_protocol::{ArmState, Command, FaultCode, Message, PoseSource, SpeedRequest, key};
+use nalgebra::{Isometry3, Translation3};
+use zenoh::Wait;
+
+use crate::clock::{add_seconds, seconds_between, unix_nanos};
+use crate::ctx::Ctx;
+use crate::events::Event;
+use crate::faults::{Fault, Mode};
+use crate::schedule::{BRAKE_TIME, Schedule};
+use crate::wiring::JointsSeen;
+
+/// How often the master asks for the calibrations it is missing before the start.
+const CALIBRATION_QUERY_EVERY: Duration = Duration::from_millis(300);
+
+/// The master's state.
+pub(crate) struct Master {
+    /// The group's time law (wall seconds since the start → phase), once started.
+    schedule: Option<Schedule>,
+    /// The slowest speed any arm asked for.
+    speed_cap: f64,
+    /// The latest execution time whose planned sample is published.
+    published_until: Option<u64>,
+    /// When each arm's joint stream last arrived, by index.
+    joints_seen: JointsSeen,
+    /// The calibration hash each arm publishes, by index.
+    calibrations: Vec<Option<u64>>,
+    /// The calibration hash the cell file gives each arm, by index.
+    expected: Vec<u64>,
+    /// When it last asked the group for calibrations.
+    last_calibration_query: Option<Instant>,
+    /// The control loop's channel (for the replies to its queries).
+    events: std::sync::mpsc::Sender<Event>,
+}
+
+impl Master {
+    /// A master that expects the calibration hashes `expected`.
+    pub fn new(
+        expected: Vec<u64>,
+        joints_seen: JointsSeen,
+        events: std::sync::mpsc::Sender<Event>,
+    ) -> Master {
+        Master {
+            schedule: None,
+            speed_cap: 1.0,
+            published_until: None,
+            joints_seen,
+            calibrations: vec![None; expected.len()],
+            expected,
+            last_calibration_query: None,
+            events,
+        }
+    }
+
+    /// The start is known: the schedule begins at the approach's first phase.
+    pub fn on_start(&mut self, ctx: &Ctx) {
+        self.schedule = Some(Schedule::new(0.0, -ctx.plan.approach, BRAKE_TIME));
+    }
+
+    /// A calibration of arm `i` arrived.
+    pub fn on_calibration(&mut self, i: usize, hash: u64) {
+        if let Some(c) = self.calibrations.get_mut(i) {
+            *c = Some(hash);
+        }
+    }
+
+    /// An arm asks for a slower group: the slowest request sets the speed.
+    pub fn on_speed(&mut self, ctx: &mut Ctx, s: &SpeedRequest) {
+        if s.factor >= self.speed_cap {
+            return;
+        }
+        self.speed_cap = s.factor;
+        tracing::info!(
+            arm = s.arm.as_str(),
+            factor = s.factor,
+            "group slowed on request"
+        );
+        if let (Some(sched), Some(start)) = (self.schedule.as_mut(), ctx.start_at)
+            && ctx.group.running()
+        {
+            let now = unix_nanos();
+            sched.set_rate(seconds_between(start, now), s.factor);
+            self.republish_window(ctx, now);
+        }
+    }
+
+    /// A hold began: the group's time law brakes to rate 0 along the path, and the preview
+    /// window is published again so every follower brakes with it.
+    pub fn brake(&mut self, ctx: &mut Ctx) {
+        if let (Some(s), Some(start)) = (self.schedule.as_mut(), ctx.start_at) {
+            let now = unix_nanos();
+            s.set_rate(seconds_between(start, now), 0.0);
+            self.republish_window(ctx, now);
+        }
+    }
+
+    /// A resume: refused while an arm is gone or faulted; otherwise the time law ramps back
+    /// to the group's speed.
+    pub fn resume(&mut self, ctx: &mut Ctx) -> bool {
+        if (0..ctx.cell.arms.len()).any(|i| ctx.gone_or_faulted(i)) {
+            tracing::warn!("resume refused: an arm is gone or faulted");
+            return false;
+        }
+        if let (Some(s), Some(start)) = (self.schedule.as_mut(), ctx.start_at) {
+            let now = unix_nanos();
+            s.set_rate(seconds_between(start, now), self.speed_cap);
+            self.republish_window(ctx, now);
+        }
+        true
+    }
+
+    /// The master's TCP (in its base) and twist per second of phase at phase `t`.
+    fn tcp(ctx: &Ctx, t: f64) -> (Isometry3<f64>, [f64; 6]) {
+        if t < 0.0 {
+            return (*ctx.setup.path.start(), [0.0; 6]);
+        }
+        let s = ctx.setup.path.sample(t, ctx.plan.time_scale);
+        (s.pose, s.twist)
+    }
+
+    /// (Re)publishes the planned samples for the next `preview` periods.
+    fn republish_window(&mut self, ctx: &mut Ctx, now: u64) {
+        let Some(start) = ctx.start_at else {
+            return;
+        };
+        let k_now = now.saturating_sub(start) / ctx.period_ns;
+        for j in 1..=u64::from(ctx.preview) {
+            let w = start + (k_now + j) * ctx.period_ns;
+            self.publish_planned_at(ctx, w);
+        }
+    }
+
+    /// The planned sample for execution time `w`.
+    fn publish_planned_at(&self, ctx: &mut Ctx, w: u64) {
+        let (Some(s), Some(start)) = (self.schedule, ctx.start_at) else {
+            return;
+        };
+        let ws = seconds_between(start, w);
+        let end = ctx.end_phase();
+        let t = s.phase(ws).min(end);
+        let rate = if t >= end { 0.0 } else { s.rate(ws) };
+        let (pose, twist) = Self::tcp(ctx, t);
+        let velocity = twist.map(|v| v * rate);
+        if let Some(log) = ctx.timing.as_mut() {
+            log.published(w, unix_nanos());
+        }
+        ctx.out.pose(PoseSource::Planned, w, t, &pose, velocity);
+    }
+
+    /// One period at execution time `w` (the start was at `start`): publishes the preview
+    /// window and returns the joints to command (and whether IK solved them this period).
+    pub fn tick(&mut self, ctx: &mut Ctx, w: u64, start: u64) -> (Vec<f64>, bool) {
+        let Some(sched) = self.schedule else {
+            return (ctx.prev_q.clone(), false);
+        };
+        let end = ctx.end_phase();
+        let mut t = sched.phase(seconds_between(start, w));
+        if t >= end {
+            t = end;
+            if ctx.group.finish() {
+                ctx.publish_status(true);
+            }
+        } else if ctx.group.begin_running() {
+            ctx.publish_status(true);
+        }
+        ctx.phase = t;
+        // Publish every execution time up to `preview` periods ahead not yet published (the
+        // first tick publishes the whole window, so followers never start starved).
+        let ahead = w + u64::from(ctx.preview) * ctx.period_ns;
+        let mut next = self
+            .published_until
+            .map_or(w, |p| (p + ctx.period_ns).max(w));
+        while next <= ahead {
+            self.publish_planned_at(ctx, next);
+            next += ctx.period_ns;
+        }
+        self.published_until = Some(ahead);
+        if t < 0.0 || ctx.group.fault().is_some() {
+            // Approach, or a fault: follow the preflighted plan along the (braking) schedule,
+            // the same path the published samples describe and the followers brake along, so
+            // a coupled load is not strained by a master standing still under braking slaves.
+            return (ctx.plan_joints(t), false);
+        }
+        let solve_started = Instant::now();
+        let (tcp, _) = Self::tcp(ctx, t);
+        let q = match ctx.solve(&tcp, t) {
+            Ok(s) => s.q,
+            Err(f) => {
+                ctx.raise_fault(f);
+                return (ctx.prev_q.clone(), false);
+            }
+        };
+        ctx.stats
+            .solve
+            .push(solve_started.elapsed().as_secs_f64() * 1e6);
+        apply_disturbance(ctx, &tcp, &q);
+        (q, true)
+    }
+
+    /// After the period: any arm whose joint stream went stale while running faults the group.
+    pub fn check_peers(&self, ctx: &mut Ctx, w: u64) {
+        if ctx.start_at.is_none_or(|s| w < s) || !ctx.group.running() {
+            return;
+        }
+        // Peer state streams are telemetry, not the control path: allow twice the deadline.
+        let limit = f64::from(2 * ctx.deadline + 2) * ctx.period;
+        let now = unix_nanos();
+        let stale = (0..ctx.cell.arms.len())
+            .filter(|&i| i != ctx.me)
+            .find(|&i| {
+                let seen = self
+                    .joints_seen
+                    .get(i)
+                    .map_or(0, |t| t.load(Ordering::Relaxed));
+                seen == 0 || seconds_between(seen, now) > limit
+            });
+        if let Some(i) = stale {
+            let reason = format!(
+                "arm {}'s joint stream is older than {:.0} ms",
+                ctx.cell.arms[i].id,
+                limit * 1e3
+            );
+            ctx.raise(FaultCode::LostPeer, reason);
+        }
+    }
+
+    /// Before the start: start once every arm is alive, ready and agrees on the cell's
+    /// calibration (asking for the calibrations it is missing).
+    pub fn try_start(&mut self, ctx: &mut Ctx, session: &zenoh::Session) {
+        if ctx.group.fault().is_some() || *ctx.group.mode() != Mode::Waiting || !ctx.ready() {
+            return;
+        }
+        if self.calibrations.iter().any(Option::is_none)
+            && self
+                .last_calibration_query
+                .is_none_or(|t| t.elapsed() > CALIBRATION_QUERY_EVERY)
+        {
+            self.last_calibration_query = Some(Instant::now());
+            self.ask_calibrations(ctx, session);
+        }
+        for (i, (got, want)) in self.calibrations.iter().zip(&self.expected).enumerate() {
+            if let Some(got) = got
+                && got != want
+            {
+                let why = format!(
+                    "arm {} publishes calibration hash {got:016x}, this cell expects {want:016x}",
+                    ctx.cell.arms[i].id
+                );
+                ctx.raise_fault(Fault::new(FaultCode::CalibrationMismatch, why));
+                return;
+            }
+        }
+        let ready = (0..ctx.cell.arms.len()).all(|i| {
+            ctx.alive[i]
+                && self.calibrations[i].is_some()
+                && (i == ctx.me || matches!(ctx.statuses[i], Some(ArmState::Ready)))
+        });
+        if ready {
+            let at = add_seconds(unix_nanos(), 0.25);
+            ctx.command_group(Command::Start { at_unix_nanos: at });
+            if ctx.start_at.is_none() {
+                ctx.start_at = Some(at);
+                self.on_start(ctx);
+                tracing::info!(at, "start");
+            }
+        }
+    }
+
+    /// Asks every arm for its calibration; replies arrive through the loop's channel whenever
+    /// they come (this agent's own is answered by its loop's next period).
+    fn ask_calibrations(&self, ctx: &Ctx, session: &zenoh::Session) {
+        let bad = ctx.bad.clone();
+        let tx = self.events.clone();
+        // Replies travel with the query's congestion control: drop, so that no agent's
+        // control loop waits on a congested link to answer (the master asks again).
+        let _ = session
+            .get(key::all_arms(
+                &ctx.cell_name,
+                armada_protocol::Stream::Calibration,
+            ))
+            .congestion_control(zenoh::qos::CongestionControl::Drop)
+            .callback(move |reply| {
+                if let Ok(sample) = reply.result() {
+                    match armada_protocol::decode(&sample.payload().to_bytes()) {
+                        Ok(Message::Calibration(c)) => {
+                            let _ = tx.send(Event::Calibration(c));
+                        }
+                        _ => {
+                            bad.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                }
+            })
+            .wait();
+    }
+}
+
+/// A requested push: the simulated arm is displaced by a smooth bump in TCP position.
+fn apply_disturbance(ctx: &mut Ctx, tcp: &Isometry3<f64>, q: &[f64]) {
+    let Some(d) = ctx.disturbance else {
+        return;
+    };
+    let s = seconds_between(d.at, unix_nanos()) / d.duration;
+    let bump = if (0.0..=1.0).contains(&s) {
+        (std::f64::consts::PI * s).sin().powi(2)
+    } else {
+        0.0
+    };
+    let o = d.offset;
+    let pushed = Translation3::new(o[0] * bump, o[1] * bump, o[2] * bump) * tcp;
+    let arm = ctx.arm();
+    let target = armada_motion::plan::tip_target(arm, &pushed);
+    let dq = match arm.solver.solve_near(&target, q, None) {
+        Ok(qp) => qp.iter().zip(q).map(|(a, b)| a - b).collect::<Vec<_>>(),
+        Err(_) => vec![0.0; q.len()],
+    };
+    ctx.driver.set_external_offset(&dq);
+    if s > 1.0 {
+        ctx.driver.set_external_offset(&vec![0.0; q.len()]);
+        ctx.disturbance = None;
+    }
+}

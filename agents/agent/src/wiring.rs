@@ -1,0 +1,420 @@
+//! Zenoh declarations of one agent: its publishers ([`Out`]), the subscriptions whose
+//! callbacks feed the control loop ([`subscribe`]), the calibration queryable ([`Answers`]) and
+//! the liveliness token.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use armada_motion::{Cell, Role, Track};
+use armada_protocol::key::{Congestion, ParsedKey, Priority, Qos};
+use armada_protocol::{
+    ArmId, ArmStatus, CellName, GroupCommand, JointSample, Message, MessageBody, PoseSample,
+    PoseSource, SpeedRequest, Stamp, Stream, encode_body_into, key,
+};
+use zenoh::Wait;
+
+use crate::clock::unix_nanos;
+use crate::error::{AgentError, zenoh_err};
+use crate::events::{Event, Inbox, Sink};
+
+type Publisher = zenoh::pubsub::Publisher<'static>;
+
+/// This arm's publishers, with the messages it sends kept between periods (their id and
+/// buffers are allocated once, not per sample).
+pub(crate) struct Out {
+    planned: Publisher,
+    measured: Publisher,
+    joints: Publisher,
+    status: Publisher,
+    speed: Publisher,
+    command: Publisher,
+    calibration: Publisher,
+    buf: Vec<u8>,
+    pose: PoseSample,
+    joint: JointSample,
+    speed_msg: SpeedRequest,
+    seq: u64,
+    /// Messages that could not be encoded (a defect: every outgoing field is finite by then).
+    pub unencodable: u64,
+}
+
+/// Declares a publisher with the QoS of its stream.
+fn declare(session: &zenoh::Session, key: String, qos: Qos) -> Result<Publisher, AgentError> {
+    let cc = match qos.congestion {
+        Congestion::Drop => zenoh::qos::CongestionControl::Drop,
+        Congestion::Block => zenoh::qos::CongestionControl::Block,
+    };
+    let prio = match qos.priority {
+        Priority::RealTime => zenoh::qos::Priority::RealTime,
+        Priority::InteractiveHigh => zenoh::qos::Priority::InteractiveHigh,
+        Priority::Data => zenoh::qos::Priority::Data,
+    };
+    session
+        .declare_publisher(key)
+        .congestion_control(cc)
+        .priority(prio)
+        .express(qos.express)
+        .wait()
+        .map_err(zenoh_err("declaring a publisher"))
+}
+
+impl Out {
+    /// Declares every publisher of arm `id`.
+    pub fn declare(
+        session: &zenoh::Session,
+        cell: &CellName,
+        id: &ArmId,
+        dof: usize,
+    ) -> Result<Out, AgentError> {
+        let stamp = Stamp {
+            unix_nanos: 0,
+            phase_time: 0.0,
+        };
+        Ok(Out {
+            planned: declare(
+                session,
+                key::arm(cell, id, Stream::PosePlanned),
+                Qos::REAL_TIME,
+            )?,
+            measured: declare(
+                session,
+                key::arm(cell, id, Stream::PoseMeasured),
+                Qos::REAL_TIME,
+            )?,
+            joints: declare(session, key::arm(cell, id, Stream::Joints), Qos::REAL_TIME)?,
+            status: declare(session, key::arm(cell, id, Stream::Status), Qos::CONTROL)?,
+            speed: declare(session, key::arm(cell, id, Stream::Speed), Qos::CONTROL)?,
+            command: declare(session, key::group_command(cell), Qos::COMMAND)?,
+            calibration: declare(
+                session,
+                key::arm(cell, id, Stream::Calibration),
+                Qos::CONFIG,
+            )?,
+            buf: Vec::with_capacity(512),
+            pose: PoseSample {
+                arm: id.clone(),
+                seq: 0,
+                stamp,
+                pose: armada_protocol::Pose {
+                    translation: [0.0; 3],
+                    quat: [1.0, 0.0, 0.0, 0.0],
+                },
+                velocity: [0.0; 6],
+                source: PoseSource::Planned,
+            },
+            joint: JointSample {
+                arm: id.clone(),
+                seq: 0,
+                stamp,
+                positions: Vec::with_capacity(dof),
+                velocities: Vec::with_capacity(dof),
+            },
+            speed_msg: SpeedRequest {
+                arm: id.clone(),
+                seq: 0,
+                factor: 1.0,
+            },
+            seq: 0,
+            unencodable: 0,
+        })
+    }
+
+    fn next_seq(&mut self) -> u64 {
+        self.seq += 1;
+        self.seq
+    }
+
+    fn put<T: MessageBody>(
+        publisher: &Publisher,
+        buf: &mut Vec<u8>,
+        body: &T,
+        unencodable: &mut u64,
+    ) {
+        match encode_body_into(body, buf) {
+            Ok(()) => {
+                if let Err(e) = publisher.put(buf.as_slice()).wait() {
+                    tracing::debug!(error = %e, "put failed");
+                }
+            }
+            Err(e) => {
+                *unencodable += 1;
+                tracing::warn!(error = %e, "message not encoded");
+            }
+        }
+    }
+
+    /// Publishes a pose of this arm for execution (or measurement) time `w` at phase `t`.
+    pub fn pose(
+        &mut self,
+        source: PoseSource,
+        w: u64,
+        t: f64,
+        pose: &nalgebra::Isometry3<f64>,
+        velocity: [f64; 6],
+    ) {
+        let seq = self.next_seq();
+        let p = &mut self.pose;
+        p.seq = seq;
+        p.stamp = Stamp {
+            unix_nanos: w,
+            phase_time: t,
+        };
+        p.pose = crate::wire::to_wire_pose(pose);
+        p.velocity = velocity;
+        p.source = source;
+        let publisher = match source {
+            PoseSource::Planned => &self.planned,
+            PoseSource::Measured => &self.measured,
+        };
+        Self::put(publisher, &mut self.buf, &self.pose, &mut self.unencodable);
+    }
+
+    /// Publishes this arm's measured joints.
+    pub fn joints(&mut self, stamp: Stamp, positions: &[f64], velocities: &[f64]) {
+        let seq = self.next_seq();
+        let j = &mut self.joint;
+        j.seq = seq;
+        j.stamp = stamp;
+        j.positions.clear();
+        j.positions.extend_from_slice(positions);
+        j.velocities.clear();
+        j.velocities.extend_from_slice(velocities);
+        Self::put(
+            &self.joints,
+            &mut self.buf,
+            &self.joint,
+            &mut self.unencodable,
+        );
+    }
+
+    /// Asks the master to cap the group's speed at `factor`.
+    pub fn speed(&mut self, factor: f64) {
+        let seq = self.next_seq();
+        self.speed_msg.seq = seq;
+        self.speed_msg.factor = factor;
+        Self::put(
+            &self.speed,
+            &mut self.buf,
+            &self.speed_msg,
+            &mut self.unencodable,
+        );
+    }
+
+    /// Publishes this arm's status.
+    pub fn status(&mut self, status: &ArmStatus) {
+        Self::put(&self.status, &mut self.buf, status, &mut self.unencodable);
+    }
+
+    /// Sends a command to the whole group, as `issuer`.
+    pub fn command(&mut self, issuer: &str, command: armada_protocol::Command) {
+        let msg = GroupCommand {
+            seq: self.next_seq(),
+            issuer: issuer.to_string(),
+            command,
+        };
+        Self::put(&self.command, &mut self.buf, &msg, &mut self.unencodable);
+    }
+
+    /// Publishes this arm's calibration.
+    pub fn calibration(&mut self, c: &armada_protocol::Calibration) {
+        Self::put(&self.calibration, &mut self.buf, c, &mut self.unencodable);
+    }
+}
+
+/// This arm's calibration queryable, answered by the control loop.
+pub(crate) struct Answers {
+    queryable: zenoh::query::Queryable<zenoh::handlers::RingChannelHandler<zenoh::query::Query>>,
+    key: String,
+    bytes: Vec<u8>,
+}
+
+/// Most calibration queries waiting for the control loop (the oldest go first).
+const QUERIES_MAX: usize = 64;
+
+impl Answers {
+    /// Declares the queryable of `key`, answered with `calibration`.
+    pub fn declare(
+        session: &zenoh::Session,
+        key: String,
+        calibration: &armada_protocol::Calibration,
+    ) -> Result<Answers, AgentError> {
+        let bytes = armada_protocol::encode(&Message::Calibration(calibration.clone()))?;
+        // Queries wait in a ring the control loop empties each period: Zenoh runs on one
+        // worker thread, so its callback must not block (a full ring drops the oldest query,
+        // whose asker asks again) and replying is left to the loop.
+        Ok(Answers {
+            queryable: session
+                .declare_queryable(key.clone())
+                .with(zenoh::handlers::RingChannel::new(QUERIES_MAX))
+                .wait()
+                .map_err(zenoh_err("declaring the calibration queryable"))?,
+            key,
+            bytes,
+        })
+    }
+
+    /// Answers the calibration queries that arrived (a few per peer at start-up).
+    pub fn answer(&self) {
+        while let Ok(Some(query)) = self.queryable.try_recv() {
+            if let Err(e) = query.reply(self.key.as_str(), self.bytes.as_slice()).wait() {
+                tracing::debug!(error = %e, "calibration reply failed");
+            }
+        }
+    }
+}
+
+/// The subscriptions of one agent; dropping them ends the callbacks.
+pub(crate) struct Subscriptions {
+    _subs: Vec<zenoh::pubsub::Subscriber<()>>,
+    _alive: zenoh::pubsub::Subscriber<()>,
+}
+
+/// When each arm's joint stream last arrived (ns since the epoch), by arm index: written by
+/// the master's joints callback, read by its staleness check.
+pub(crate) type JointsSeen = Arc<[AtomicU64]>;
+
+/// Declares what arm `me` of `cell` listens to. A slave nobody follows takes its leader's
+/// samples at its next period; one that is followed passes each on at once (so a chain keeps
+/// its preview), woken for each. The master also watches every arm's joint stream
+/// (`joints_seen`) and their speed requests.
+pub(crate) fn subscribe(
+    session: &zenoh::Session,
+    cell: &Cell,
+    cell_name: &CellName,
+    me: usize,
+    inbox: &Inbox,
+    bad: &Arc<AtomicU64>,
+    joints_seen: &JointsSeen,
+) -> Result<Subscriptions, AgentError> {
+    let sub = |key_expr: String, tx: Sink, f: fn(Message, u64) -> Option<Event>| {
+        let bad = bad.clone();
+        session
+            .declare_subscriber(key_expr)
+            .callback(move |sample| {
+                let received = unix_nanos();
+                let bytes = sample.payload().to_bytes();
+                match armada_protocol::decode(&bytes) {
+                    Ok(m) => {
+                        if let Some(ev) = f(m, received) {
+                            tx.put(ev);
+                        }
+                    }
+                    Err(_) => {
+                        bad.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+            })
+            .wait()
+            .map_err(zenoh_err("declaring a subscriber"))
+    };
+    let wake = Sink::Wake(inbox.tx.clone());
+    let quiet = Sink::Quiet(inbox.quiet.clone());
+    let mut subs = Vec::new();
+    if let Role::Slave { leader, track, .. } = &cell.arms[me].role {
+        let followed = cell
+            .arms
+            .iter()
+            .any(|a| matches!(&a.role, Role::Slave { leader, .. } if *leader == me));
+        let lid = ArmId::new(cell.arms[*leader].id.clone())?;
+        subs.push(sub(
+            key::arm(cell_name, &lid, Stream::PosePlanned),
+            if followed {
+                wake.clone()
+            } else {
+                quiet.clone()
+            },
+            |m, r| match m {
+                Message::PoseSample(p) => Some(Event::LeaderPlanned(p, r)),
+                _ => None,
+            },
+        )?);
+        if *track == Track::Measured {
+            subs.push(sub(
+                key::arm(cell_name, &lid, Stream::PoseMeasured),
+                quiet.clone(),
+                |m, r| match m {
+                    Message::PoseSample(p) => Some(Event::LeaderMeasured(p, r)),
+                    _ => None,
+                },
+            )?);
+        }
+    }
+    subs.push(sub(
+        key::group_command(cell_name),
+        wake.clone(),
+        |m, _| match m {
+            Message::GroupCommand(c) => Some(Event::Command(c)),
+            _ => None,
+        },
+    )?);
+    subs.push(sub(
+        key::all_arms(cell_name, Stream::Status),
+        wake.clone(),
+        |m, _| match m {
+            Message::ArmStatus(s) => Some(Event::Status(s)),
+            _ => None,
+        },
+    )?);
+    subs.push(sub(
+        key::all_arms(cell_name, Stream::Calibration),
+        wake.clone(),
+        |m, _| match m {
+            Message::Calibration(c) => Some(Event::Calibration(c)),
+            _ => None,
+        },
+    )?);
+    if cell.arms[me].is_master() {
+        // Written by the callback itself: N arms at the control rate must not wake the
+        // control loop N times a period.
+        let ids: Vec<String> = cell.arms.iter().map(|a| a.id.clone()).collect();
+        let seen = joints_seen.clone();
+        let bad_joints = bad.clone();
+        subs.push(
+            session
+                .declare_subscriber(key::all_arms(cell_name, Stream::Joints))
+                .callback(move |sample| {
+                    let received = unix_nanos();
+                    match armada_protocol::decode(&sample.payload().to_bytes()) {
+                        Ok(Message::JointSample(j)) => {
+                            if let Some(i) = ids.iter().position(|a| j.arm == a.as_str())
+                                && let Some(t) = seen.get(i)
+                            {
+                                t.store(received, Ordering::Relaxed);
+                            }
+                        }
+                        Ok(_) => {}
+                        Err(_) => {
+                            bad_joints.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                })
+                .wait()
+                .map_err(zenoh_err("declaring a subscriber"))?,
+        );
+        subs.push(sub(
+            key::all_arms(cell_name, Stream::Speed),
+            wake.clone(),
+            |m, _| match m {
+                Message::SpeedRequest(s) => Some(Event::Speed(s)),
+                _ => None,
+            },
+        )?);
+    }
+    let alive_tx = inbox.tx.clone();
+    let alive = session
+        .liveliness()
+        .declare_subscriber(key::all_arms(cell_name, Stream::Alive))
+        .history(true)
+        .callback(move |sample| {
+            if let Ok(ParsedKey::Arm { arm, .. }) = key::parse(sample.key_expr().as_str()) {
+                let put = sample.kind() == zenoh::sample::SampleKind::Put;
+                let _ = alive_tx.send(Event::Alive(arm.as_str().to_string(), put));
+            }
+        })
+        .wait()
+        .map_err(zenoh_err("declaring the liveliness subscriber"))?;
+    Ok(Subscriptions {
+        _subs: subs,
+        _alive: alive,
+    })
+}
