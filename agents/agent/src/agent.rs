@@ -192,7 +192,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
             Role::Master(Master::new(expected, joints_seen, inbox.tx.clone()))
         }
         CellRole::Slave { leader, track, .. } => {
-            Role::Follower(Follower::new(*leader, *track, setup.relative[me]))
+            Role::Follower(Box::new(Follower::new(*leader, *track, setup.relative[me])))
         }
     };
     let home = cell.arms[me].home.clone();

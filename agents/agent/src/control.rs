@@ -22,7 +22,7 @@ pub(crate) enum Role {
     /// Runs the group's time law and publishes the planned path.
     Master(Master),
     /// Derives its path from its leader's.
-    Follower(Follower),
+    Follower(Box<Follower>),
 }
 
 impl Role {
@@ -282,7 +282,18 @@ pub(crate) fn run(
             on_event(ctx, role, ev);
         }
         answers.answer();
-        if stop.load(Ordering::Relaxed) || ctx.shutdown {
+        if stop.load(Ordering::Relaxed) {
+            // The host program stops this agent: mid-run, the group is told to hold (rather
+            // than finding the arm gone).
+            if ctx.start_at.is_some() && !ctx.group.settled() {
+                ctx.raise(
+                    FaultCode::Operator,
+                    "stopped by its host program while the group was moving".into(),
+                );
+            }
+            return Exit::Ended(ctx.group.outcome());
+        }
+        if ctx.shutdown {
             return Exit::Ended(ctx.group.outcome());
         }
         let w = next;

@@ -18,8 +18,8 @@ use crate::timing::TimingLog;
 use crate::wiring::Out;
 
 /// Joint accelerations beyond this multiple of the cell's limit fault the arm at run time
-/// (preflight checks the plan against the limit itself; the margin absorbs the second
-/// difference of measured-leader noise and period jitter).
+/// (preflight checks the plan against the limit itself; the margin absorbs a hold's braking
+/// ramp on top of the path's own acceleration).
 pub(crate) const ACCELERATION_MARGIN: f64 = 1.5;
 
 /// Joint speeds beyond this multiple of the limit fault the arm at run time.
@@ -249,35 +249,26 @@ impl Ctx {
                 Fault::new(code, format!("at t = {t:.3} s: {e}"))
             })?;
         let dt = self.period;
-        // Not at the path's end: a run cut short (`until`) stops there at once, by design.
-        let check_acceleration = self.solved_in_a_row >= 2 && t < self.end_phase();
-        let mut ratio = 0.0f64;
-        for (j, joint) in arm.chain().joints().iter().enumerate() {
-            let vmax = joint.limits.velocity;
-            let v = (q[j] - self.prev_q[j]).abs() / dt;
-            if v > vmax * VELOCITY_MARGIN {
-                return Err(Fault::new(
-                    FaultCode::VelocityLimit,
-                    format!(
-                        "joint {} would move at {v:.3} rad/s, limit {vmax:.3} at t = {t:.3} s",
-                        j + 1
-                    ),
-                ));
+        // The acceleration check guards motion derived from the preflighted path: not at the
+        // path's end (a run cut short by `until` stops there at once, by design), and not for
+        // an arm tracking its leader's measured pose, whose reaction to an unplanned push is
+        // bounded by the speed check and its speed requests instead.
+        let tracks_measurement = matches!(
+            arm.role,
+            armada_motion::Role::Slave {
+                track: armada_motion::Track::Measured,
+                ..
             }
-            ratio = ratio.max(v / vmax);
-            if check_acceleration && let Some(&amax) = arm.acceleration.get(j) {
-                let a = (q[j] - 2.0 * self.prev_q[j] + self.prev_prev_q[j]).abs() / (dt * dt);
-                if a > amax * ACCELERATION_MARGIN {
-                    return Err(Fault::new(
-                        FaultCode::AccelerationLimit,
-                        format!(
-                            "joint {} would accelerate at {a:.1} rad/s², limit {amax:.1} at t = {t:.3} s",
-                            j + 1
-                        ),
-                    ));
-                }
-            }
-        }
+        );
+        let check_acceleration =
+            self.solved_in_a_row >= 2 && t < self.end_phase() && !tracks_measurement;
+        let limits = StepLimits {
+            velocity: arm.chain().joints().iter().map(|j| j.limits.velocity),
+            acceleration: check_acceleration.then_some(arm.acceleration.as_slice()),
+            dt,
+            t,
+        };
+        let ratio = check_step(&q, &self.prev_q, &self.prev_prev_q, limits)?;
         Ok(Solved {
             q,
             velocity_ratio: ratio,
@@ -316,5 +307,112 @@ impl Ctx {
     pub fn gone_or_faulted(&self, i: usize) -> bool {
         !self.alive.get(i).copied().unwrap_or(false)
             || matches!(self.statuses.get(i), Some(Some(ArmState::Fault { .. })))
+    }
+}
+
+/// The limits one joint step is checked against.
+pub(crate) struct StepLimits<'a, V> {
+    /// Each joint's speed limit.
+    pub velocity: V,
+    /// Each joint's acceleration limit, when acceleration is checked.
+    pub acceleration: Option<&'a [f64]>,
+    /// The period, s.
+    pub dt: f64,
+    /// The phase time (for the message), s.
+    pub t: f64,
+}
+
+/// Checks the step `prev → q` (after `prev_prev → prev`) against speed and acceleration
+/// limits; returns the largest speed against its limit, or the fault.
+pub(crate) fn check_step<V: Iterator<Item = f64>>(
+    q: &[f64],
+    prev: &[f64],
+    prev_prev: &[f64],
+    limits: StepLimits<'_, V>,
+) -> Result<f64, Fault> {
+    let StepLimits {
+        velocity,
+        acceleration,
+        dt,
+        t,
+    } = limits;
+    let mut ratio = 0.0f64;
+    for (j, vmax) in velocity.enumerate() {
+        let v = (q[j] - prev[j]).abs() / dt;
+        if v > vmax * VELOCITY_MARGIN {
+            return Err(Fault::new(
+                FaultCode::VelocityLimit,
+                format!(
+                    "joint {} would move at {v:.3} rad/s, limit {vmax:.3} at t = {t:.3} s",
+                    j + 1
+                ),
+            ));
+        }
+        ratio = ratio.max(v / vmax);
+        if let Some(&amax) = acceleration.and_then(|a| a.get(j)) {
+            let a = (q[j] - 2.0 * prev[j] + prev_prev[j]).abs() / (dt * dt);
+            if a > amax * ACCELERATION_MARGIN {
+                return Err(Fault::new(
+                    FaultCode::AccelerationLimit,
+                    format!(
+                        "joint {} would accelerate at {a:.1} rad/s², limit {amax:.1} at t = {t:.3} s",
+                        j + 1
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(ratio)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits(accel: Option<&[f64]>) -> StepLimits<'_, std::vec::IntoIter<f64>> {
+        StepLimits {
+            velocity: vec![2.0, 2.0].into_iter(),
+            acceleration: accel,
+            dt: 0.01,
+            t: 1.0,
+        }
+    }
+
+    #[test]
+    fn a_smooth_step_passes_with_its_speed_ratio() {
+        let r = check_step(
+            &[0.02, 0.0],
+            &[0.01, 0.0],
+            &[0.0, 0.0],
+            limits(Some(&[10.0, 10.0])),
+        );
+        assert!((r.unwrap() - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn too_fast_and_too_sudden_steps_fault_with_their_joint() {
+        let e = check_step(&[0.0, 0.03], &[0.0, 0.0], &[0.0, 0.0], limits(None)).unwrap_err();
+        assert_eq!(e.code, FaultCode::VelocityLimit);
+        assert!(
+            e.reason.starts_with("joint 2 would move at 3.000 rad/s"),
+            "{}",
+            e.reason
+        );
+        // 0 → 0 → 0.015 rad in 10 ms periods: 150 rad/s² against 10 (×1.5).
+        let e = check_step(
+            &[0.015, 0.0],
+            &[0.0, 0.0],
+            &[0.0, 0.0],
+            limits(Some(&[10.0, 10.0])),
+        )
+        .unwrap_err();
+        assert_eq!(e.code, FaultCode::AccelerationLimit);
+        assert!(
+            e.reason.starts_with("joint 1 would accelerate at 150.0"),
+            "{}",
+            e.reason
+        );
+        // The same step passes when acceleration is not checked.
+        assert!(check_step(&[0.015, 0.0], &[0.0, 0.0], &[0.0, 0.0], limits(None)).is_ok());
     }
 }

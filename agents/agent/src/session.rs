@@ -25,10 +25,9 @@ pub const SECURE_SCHEME: &str = "quic";
 /// the runtime that opened it (`net` or `acc`) while its reader task runs on `rx`, so each
 /// received sample woke three threads (reactor, reader, and an idle second `rx` worker), and
 /// each published one a fourth (`tx`). An agent handles a few small samples per period and
-/// its callbacks never block, so one worker does it with one wake-up per received batch: at
-/// 8 slaves and 1 kHz on two cores this halved the context switches and took 17 % off the
-/// delivery latency (docs/BENCHMARKS.md). `armada agent` applies it unless the variable is
-/// already set.
+/// its callbacks never block, so one worker does it with one wake-up per received batch (the
+/// measured effect is in docs/BENCHMARKS.md). `armada agent` applies it unless the variable
+/// is already set.
 pub const AGENT_ZENOH_RUNTIME: &str = "(app: (handover: net), acc: (handover: net), \
      tx: (handover: net), rx: (handover: net), net: (worker_threads: 1))";
 

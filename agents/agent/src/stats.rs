@@ -1,5 +1,8 @@
 //! Small running statistics for what an agent reports: sample ages, clock offsets, compute time.
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 /// Collects values in bounded memory and reports percentiles.
 ///
 /// Count, min and max are exact. Percentiles are exact up to the capacity; beyond it the kept
@@ -13,7 +16,7 @@ pub struct Samples {
     min: f64,
     max: f64,
     capacity: usize,
-    rng: u64,
+    rng: ChaCha8Rng,
 }
 
 /// Percentiles of a [`Samples`] set.
@@ -52,7 +55,7 @@ impl Samples {
             min: f64::INFINITY,
             max: f64::NEG_INFINITY,
             capacity: capacity.max(1),
-            rng: 0x9E37_79B9_7F4A_7C15,
+            rng: ChaCha8Rng::seed_from_u64(0x9E37_79B9_7F4A_7C15),
         }
     }
 
@@ -79,22 +82,12 @@ impl Samples {
             return;
         }
         // Algorithm R: keep the new value with probability capacity / seen.
-        let j = self.next_random() % self.seen;
+        let j = self.rng.random_range(0..self.seen);
         if let Ok(j) = usize::try_from(j)
             && j < self.capacity
         {
             self.values[j] = v;
         }
-    }
-
-    /// xorshift64*: a small deterministic generator for the reservoir.
-    fn next_random(&mut self) -> u64 {
-        let mut x = self.rng;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.rng = x;
-        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
     }
 
     /// Number of values pushed.
