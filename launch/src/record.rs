@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use armada_agent::{Received, from_wire_pose};
-use armada_motion::figures::{Chart, stack_svg};
-use armada_motion::output::{csv_header, csv_row, error_charts, joint_charts};
+use armada_figures::{Chart, error_charts, joint_charts, stack_svg};
+use armada_motion::output::{csv_header, csv_row};
 use armada_motion::plan::{Setup, tip_target};
 use armada_motion::pose::relative_error;
 use armada_motion::{Cell, Role};

@@ -12,7 +12,8 @@
 //! - [`trajectory`]: the master's time law (linear + slerp, quintic per segment).
 //! - [`plan()`]: approach, sampling at the control period, IK with branch continuity,
 //!   preflight (reach, position / velocity / acceleration limits, branch flips) and group time
-//!   scaling; [`output`] writes the CSVs, `summary.json` and SVG figures.
+//!   scaling; [`output`] writes the CSVs and `summary.json` (the SVG figures are drawn by
+//!   `armada-figures`, outside this crate).
 //! - [`calibrate`]: a base pose from points touched by two arms.
 //!
 //! ```no_run
@@ -29,7 +30,6 @@ mod error;
 pub mod calibrate;
 pub mod cell;
 pub mod coupling;
-pub mod figures;
 pub mod output;
 pub mod plan;
 pub mod pose;

@@ -1,9 +1,9 @@
-//! Writing a plan: one CSV per arm, `summary.json`, and SVG figures.
+//! Writing a plan's data: one CSV per arm and `summary.json` (its figures are drawn by
+//! `armada-figures`).
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::figures::{Chart, stack_svg};
 use crate::plan::Plan;
 use crate::pose::wxyz;
 use crate::{Cell, MotionError};
@@ -39,7 +39,7 @@ pub fn csv_row(out: &mut String, t: f64, tcp: &nalgebra::Isometry3<f64>, q: &[f6
     out.push('\n');
 }
 
-/// Writes `DIR/<arm>.csv` for every arm, `DIR/summary.json` and the SVG figures.
+/// Writes `DIR/<arm>.csv` for every arm and `DIR/summary.json`; `DIR` is created if missing.
 pub fn write_plan(cell: &Cell, plan: &Plan, dir: &Path) -> Result<(), MotionError> {
     std::fs::create_dir_all(dir).map_err(|source| MotionError::Io {
         path: dir.to_path_buf(),
@@ -65,118 +65,5 @@ pub fn write_plan(cell: &Cell, plan: &Plan, dir: &Path) -> Result<(), MotionErro
         path: dir.join("summary.json"),
         source: std::io::Error::other(e),
     })?;
-    write(&dir.join("summary.json"), &text)?;
-    write_figures(plan, dir)
-}
-
-/// Joint-angle and joint-velocity charts of one arm from joint vectors at `times` (s);
-/// velocities are finite differences between consecutive samples.
-pub fn joint_charts(title: &str, times: &[f64], joints: &[Vec<f64>]) -> (Chart, Chart) {
-    let mut angles = Chart::new(format!("{title}: joint angles"), "t (s)", "angle (rad)");
-    let mut speeds = Chart::new(
-        format!("{title}: joint velocities"),
-        "t (s)",
-        "velocity (rad/s)",
-    );
-    let dof = joints.first().map_or(0, Vec::len);
-    for j in 0..dof {
-        let pts = times.iter().zip(joints).map(|(t, q)| (*t, q[j])).collect();
-        let vel = (1..joints.len().min(times.len()))
-            .map(|k| {
-                let dt = (times[k] - times[k - 1]).max(1e-9);
-                (times[k], (joints[k][j] - joints[k - 1][j]) / dt)
-            })
-            .collect();
-        angles = angles.with_series(format!("j{}", j + 1), pts);
-        speeds = speeds.with_series(format!("j{}", j + 1), vel);
-    }
-    (angles, speeds)
-}
-
-/// Relative-position (mm) and attitude (deg) error charts of one slave: `(t, xyz mm, rpy deg)`
-/// rows.
-pub fn error_charts(
-    title: &str,
-    x_label: &str,
-    rows: &[(f64, [f64; 3], [f64; 3])],
-) -> (Chart, Chart) {
-    let mut pos = Chart::new(
-        format!("{title}: relative position error vs constraint"),
-        x_label,
-        "error (mm)",
-    );
-    let mut rot = Chart::new(
-        format!("{title}: relative attitude error vs constraint"),
-        x_label,
-        "error (deg)",
-    );
-    for (c, name) in ["x", "y", "z"].iter().enumerate() {
-        pos = pos.with_series(*name, rows.iter().map(|r| (r.0, r.1[c])).collect());
-    }
-    for (c, name) in ["roll", "pitch", "yaw"].iter().enumerate() {
-        rot = rot.with_series(*name, rows.iter().map(|r| (r.0, r.2[c])).collect());
-    }
-    (pos, rot)
-}
-
-/// Joint angles and velocities per arm, world TCP paths, relative-pose errors.
-pub fn write_figures(plan: &Plan, dir: &Path) -> Result<(), MotionError> {
-    let mut angle_charts = Vec::new();
-    let mut speed_charts = Vec::new();
-    for ap in &plan.arms {
-        let (angles, speeds) = joint_charts(&ap.id, &plan.times, &ap.joints);
-        angle_charts.push(angles);
-        speed_charts.push(speeds);
-    }
-    write(
-        &dir.join("joint-angles.svg"),
-        &stack_svg(&angle_charts, 900, 360),
-    )?;
-    write(
-        &dir.join("joint-velocities.svg"),
-        &stack_svg(&speed_charts, 900, 360),
-    )?;
-
-    let mut top =
-        Chart::new("TCP paths in the world frame (top view)", "x (m)", "y (m)").equal_aspect(true);
-    let mut side =
-        Chart::new("TCP paths in the world frame (side view)", "x (m)", "z (m)").equal_aspect(true);
-    for ap in &plan.arms {
-        let xy = ap
-            .world
-            .iter()
-            .map(|w| (w.translation.x, w.translation.y))
-            .collect();
-        let xz = ap
-            .world
-            .iter()
-            .map(|w| (w.translation.x, w.translation.z))
-            .collect();
-        top = top.with_series(ap.id.clone(), xy);
-        side = side.with_series(ap.id.clone(), xz);
-    }
-    write(
-        &dir.join("tcp-paths.svg"),
-        &stack_svg(&[top, side], 900, 600),
-    )?;
-
-    let first = plan.times.iter().position(|t| *t >= -1e-12).unwrap_or(0);
-    let mut charts = Vec::new();
-    for ap in plan.arms.iter().filter(|a| !a.relative_error.is_empty()) {
-        let rows: Vec<(f64, [f64; 3], [f64; 3])> = plan.times[first..]
-            .iter()
-            .zip(&ap.relative_error)
-            .map(|(t, (p, r))| (*t, p.map(|v| v * 1e3), r.map(f64::to_degrees)))
-            .collect();
-        let (pos, rot) = error_charts(&ap.id, "t (s)", &rows);
-        charts.push(pos);
-        charts.push(rot);
-    }
-    if !charts.is_empty() {
-        write(
-            &dir.join("relative-error.svg"),
-            &stack_svg(&charts, 900, 300),
-        )?;
-    }
-    Ok(())
+    write(&dir.join("summary.json"), &text)
 }

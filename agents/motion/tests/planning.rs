@@ -98,14 +98,6 @@ fn plan_outputs_follow_the_contract() {
             assert!(a.get(key).is_some(), "summary lacks {key}");
         }
     }
-    for fig in [
-        "joint-angles.svg",
-        "joint-velocities.svg",
-        "tcp-paths.svg",
-        "relative-error.svg",
-    ] {
-        let svg = std::fs::read_to_string(dir.join(fig)).unwrap();
-        assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "{fig}");
-    }
+    // The figures of a plan are armada-figures' (its tests/plan.rs checks them).
     let _ = std::fs::remove_dir_all(&dir);
 }

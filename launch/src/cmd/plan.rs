@@ -10,6 +10,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let cell = Cell::load(&args.cell)?;
     let plan = plan_with(&cell, args.until).with_context(|| args.cell.display().to_string())?;
     output::write_plan(&cell, &plan, &args.out)?;
+    armada_figures::write_figures(&plan, &args.out)?;
     println!(
         "cell {}: {} arms, {} samples every {} s, approach {:.3} s, time scale {:.4}",
         cell.name,

@@ -1,0 +1,101 @@
+//! The chart model: named series, titles, axis labels, and the two ways to turn charts into an
+//! SVG document (one chart, or several stacked).
+
+use std::fmt::Write as _;
+
+use crate::render::{open_svg, render_chart};
+use crate::text::fmt_px;
+
+/// One named line: (x, y) points in data units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Name shown in the legend.
+    pub label: String,
+    /// Points in data units, drawn in order; non-finite points break the line.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A chart with axes, ticks, a title, axis labels and a legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chart {
+    /// Title drawn above the plot area.
+    pub title: String,
+    /// Label of the horizontal axis (include the unit, e.g. "time [s]").
+    pub x_label: String,
+    /// Label of the vertical axis (include the unit, e.g. "angle [rad]").
+    pub y_label: String,
+    /// The lines, drawn in order with colours from a fixed, cycling palette.
+    pub series: Vec<Series>,
+    /// Equal scale on both axes (for paths in space), default false.
+    pub equal_aspect: bool,
+}
+
+impl Chart {
+    /// A chart with no series yet and independent axis scales.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Chart {
+        Chart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: Vec::new(),
+            equal_aspect: false,
+        }
+    }
+
+    /// Adds a series (builder style).
+    pub fn with_series(mut self, label: impl Into<String>, points: Vec<(f64, f64)>) -> Chart {
+        self.series.push(Series {
+            label: label.into(),
+            points,
+        });
+        self
+    }
+
+    /// Turns equal scaling of both axes on or off (builder style): with it on, one data unit is
+    /// the same number of pixels on x and y, so a TCP path keeps its true shape.
+    pub fn equal_aspect(mut self, on: bool) -> Chart {
+        self.equal_aspect = on;
+        self
+    }
+
+    /// The chart as a standalone SVG document (width × height px).
+    pub fn to_svg(&self, width: u32, height: u32) -> String {
+        let w = f64::from(width.max(1));
+        let h = f64::from(height.max(1));
+        let mut out = String::new();
+        open_svg(&mut out, width.max(1), u64::from(height.max(1)));
+        render_chart(&mut out, self, w, h);
+        out.push_str("</svg>");
+        out
+    }
+}
+
+/// Several charts stacked vertically in one SVG document (e.g. one panel per arm), each
+/// `panel_height` high.
+///
+/// An empty slice gives one empty panel with the text "no data".
+pub fn stack_svg(charts: &[Chart], width: u32, panel_height: u32) -> String {
+    let width = width.max(1);
+    let panel = panel_height.max(1);
+    let placeholder = [Chart::new("", "", "")];
+    let charts = if charts.is_empty() {
+        &placeholder[..]
+    } else {
+        charts
+    };
+    let total = u64::from(panel).saturating_mul(charts.len() as u64);
+    let mut out = String::new();
+    open_svg(&mut out, width, total);
+    for (i, chart) in charts.iter().enumerate() {
+        let y = f64::from(panel) * i as f64;
+        let _ = writeln!(out, "<g transform=\"translate(0,{})\">", fmt_px(y));
+        render_chart(&mut out, chart, f64::from(width), f64::from(panel));
+        out.push_str("</g>\n");
+    }
+    out.push_str("</svg>");
+    out
+}

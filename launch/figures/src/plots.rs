@@ -1,0 +1,138 @@
+//! The figures of plans and runs: per-arm joint charts, relative-error charts, and every figure of
+//! a plan written to a directory.
+
+use std::path::Path;
+
+use armada_motion::Plan;
+
+use crate::FiguresError;
+use crate::chart::{Chart, stack_svg};
+
+fn write(path: &Path, text: &str) -> Result<(), FiguresError> {
+    std::fs::write(path, text).map_err(|source| FiguresError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Joint-angle and joint-velocity charts of one arm from joint vectors at `times` (s);
+/// velocities are finite differences between consecutive samples.
+pub fn joint_charts(title: &str, times: &[f64], joints: &[Vec<f64>]) -> (Chart, Chart) {
+    let mut angles = Chart::new(format!("{title}: joint angles"), "t (s)", "angle (rad)");
+    let mut speeds = Chart::new(
+        format!("{title}: joint velocities"),
+        "t (s)",
+        "velocity (rad/s)",
+    );
+    let dof = joints.first().map_or(0, Vec::len);
+    for j in 0..dof {
+        // A sample without joint j (a short vector) is a gap in the line, not a panic.
+        let q = |k: usize| joints[k].get(j).copied().unwrap_or(f64::NAN);
+        let n = joints.len().min(times.len());
+        let pts = (0..n).map(|k| (times[k], q(k))).collect();
+        let vel = (1..n)
+            .map(|k| {
+                let dt = (times[k] - times[k - 1]).max(1e-9);
+                (times[k], (q(k) - q(k - 1)) / dt)
+            })
+            .collect();
+        angles = angles.with_series(format!("j{}", j + 1), pts);
+        speeds = speeds.with_series(format!("j{}", j + 1), vel);
+    }
+    (angles, speeds)
+}
+
+/// Relative-position (mm) and attitude (deg) error charts of one slave: `(t, xyz mm, rpy deg)`
+/// rows.
+pub fn error_charts(
+    title: &str,
+    x_label: &str,
+    rows: &[(f64, [f64; 3], [f64; 3])],
+) -> (Chart, Chart) {
+    let mut pos = Chart::new(
+        format!("{title}: relative position error vs constraint"),
+        x_label,
+        "error (mm)",
+    );
+    let mut rot = Chart::new(
+        format!("{title}: relative attitude error vs constraint"),
+        x_label,
+        "error (deg)",
+    );
+    for (c, name) in ["x", "y", "z"].iter().enumerate() {
+        pos = pos.with_series(*name, rows.iter().map(|r| (r.0, r.1[c])).collect());
+    }
+    for (c, name) in ["roll", "pitch", "yaw"].iter().enumerate() {
+        rot = rot.with_series(*name, rows.iter().map(|r| (r.0, r.2[c])).collect());
+    }
+    (pos, rot)
+}
+
+/// Joint angles and velocities per arm, world TCP paths, relative-pose errors.
+///
+/// Writes `DIR/joint-angles.svg`, `DIR/joint-velocities.svg`, `DIR/tcp-paths.svg` and, when a
+/// slave has a relative error, `DIR/relative-error.svg`; `DIR` is created if missing.
+pub fn write_figures(plan: &Plan, dir: &Path) -> Result<(), FiguresError> {
+    std::fs::create_dir_all(dir).map_err(|source| FiguresError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut angle_charts = Vec::new();
+    let mut speed_charts = Vec::new();
+    for ap in &plan.arms {
+        let (angles, speeds) = joint_charts(&ap.id, &plan.times, &ap.joints);
+        angle_charts.push(angles);
+        speed_charts.push(speeds);
+    }
+    write(
+        &dir.join("joint-angles.svg"),
+        &stack_svg(&angle_charts, 900, 360),
+    )?;
+    write(
+        &dir.join("joint-velocities.svg"),
+        &stack_svg(&speed_charts, 900, 360),
+    )?;
+
+    let mut top =
+        Chart::new("TCP paths in the world frame (top view)", "x (m)", "y (m)").equal_aspect(true);
+    let mut side =
+        Chart::new("TCP paths in the world frame (side view)", "x (m)", "z (m)").equal_aspect(true);
+    for ap in &plan.arms {
+        let xy = ap
+            .world
+            .iter()
+            .map(|w| (w.translation.x, w.translation.y))
+            .collect();
+        let xz = ap
+            .world
+            .iter()
+            .map(|w| (w.translation.x, w.translation.z))
+            .collect();
+        top = top.with_series(ap.id.clone(), xy);
+        side = side.with_series(ap.id.clone(), xz);
+    }
+    write(
+        &dir.join("tcp-paths.svg"),
+        &stack_svg(&[top, side], 900, 600),
+    )?;
+
+    let first = plan.times.iter().position(|t| *t >= -1e-12).unwrap_or(0);
+    let mut charts = Vec::new();
+    for ap in plan.arms.iter().filter(|a| !a.relative_error.is_empty()) {
+        let rows: Vec<(f64, [f64; 3], [f64; 3])> = plan.times[first..]
+            .iter()
+            .zip(&ap.relative_error)
+            .map(|(t, (p, r))| (*t, p.map(|v| v * 1e3), r.map(f64::to_degrees)))
+            .collect();
+        let (pos, rot) = error_charts(&ap.id, "t (s)", &rows);
+        charts.push(pos);
+        charts.push(rot);
+    }
+    if !charts.is_empty() {
+        write(
+            &dir.join("relative-error.svg"),
+            &stack_svg(&charts, 900, 300),
+        )?;
+    }
+    Ok(())
+}
