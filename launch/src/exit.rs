@@ -11,6 +11,7 @@
 //! | 6 | `armada launch`: an arm failed (the message names it and why); the others held first |
 
 use armada_agent::AgentError;
+use armada_figures::FiguresError;
 use armada_kinematics::KinematicsError;
 use armada_motion::MotionError;
 
@@ -75,6 +76,10 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
                 _ => INVALID_INPUT,
             };
         }
+        // A figure that cannot be written: its directory or file is the user's `--out`.
+        if let Some(FiguresError::Io { .. }) = cause.downcast_ref::<FiguresError>() {
+            return INVALID_INPUT;
+        }
         if let Some(k) = cause.downcast_ref::<KinematicsError>() {
             return match k {
                 KinematicsError::Unreachable { .. }
@@ -85,4 +90,20 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
         }
     }
     1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unwritable_figure_is_invalid_input() {
+        let err = anyhow::Error::new(FiguresError::Io {
+            path: "out/tcp-paths.svg".into(),
+            source: std::io::Error::from(std::io::ErrorKind::PermissionDenied),
+        })
+        .context("writing the plan's figures");
+        assert_eq!(code_for(&err), INVALID_INPUT);
+        assert_eq!(code_for(&anyhow::anyhow!("something else")), 1);
+    }
 }
