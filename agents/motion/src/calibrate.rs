@@ -53,6 +53,9 @@ use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3,
 };
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use crate::MotionError;
 
 /// Fewest points that fix a rigid motion (and they must not be collinear).
@@ -552,15 +555,9 @@ fn triples(n: usize) -> Vec<[usize; 3]> {
         }
         return all;
     }
-    // splitmix64: deterministic, no dependency.
-    let mut state = 0x9e37_79b9_7f4a_7c15_u64 ^ n as u64;
-    let mut next = move || {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) % n as u64) as usize
-    };
+    // A seeded generator: the same points always give the same triples.
+    let mut rng = ChaCha8Rng::seed_from_u64(0x9e37_79b9_7f4a_7c15_u64 ^ n as u64);
+    let mut next = move || rng.random_range(0..n);
     let mut out = Vec::with_capacity(MAX_TRIPLES);
     while out.len() < MAX_TRIPLES {
         let (i, j, k) = (next(), next(), next());
@@ -575,8 +572,6 @@ fn triples(n: usize) -> Vec<[usize; 3]> {
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
 
     fn normal(rng: &mut ChaCha8Rng) -> f64 {
         // Box–Muller.

@@ -2,7 +2,7 @@
 //! orientation by slerp, each timed by a quintic with zero velocity and acceleration at both
 //! ends.
 
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Vector3};
 
 /// The quintic time law on τ ∈ [0, 1]: `s = 10τ³ − 15τ⁴ + 6τ⁵` with its first and second
 /// derivatives with respect to τ. τ outside [0, 1] is clamped.
@@ -116,14 +116,12 @@ impl MasterPath {
 
         let p0 = from.translation.vector;
         let p1 = seg.to.translation.vector;
-        let p = p0 + (p1 - p0) * s;
         let delta = seg.to.rotation * from.rotation.inverse();
         let axis_angle: Vector3<f64> = delta.scaled_axis();
-        let rot = from.rotation.slerp(&seg.to.rotation, s);
         let v = (p1 - p0) * ds_dt;
         let w = axis_angle * ds_dt;
         PathSample {
-            pose: Isometry3::from_parts(Translation3::from(p), rot),
+            pose: from.lerp_slerp(&seg.to, s),
             twist: [v.x, v.y, v.z, w.x, w.y, w.z],
             progress: (self.starts[k] + seg.duration * s) / self.total,
         }
