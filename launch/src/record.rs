@@ -206,9 +206,9 @@ pub fn report(cell: &Cell, messages: &[Received], meta: &Meta) -> anyhow::Result
         let (Role::Slave { leader, .. }, Some(rel)) = (&arm.role, setup.relative[i]) else {
             continue;
         };
-        let leader_id = &cell.arms[*leader].id;
+        let leader_id = cell.arms[*leader].id.as_str();
         let lead = measured_world(cell, leader_id, messages);
-        let mine = measured_world(cell, &arm.id, messages);
+        let mine = measured_world(cell, arm.id.as_str(), messages);
         let mut lead_by_phase: BTreeMap<i64, Isometry3<f64>> = BTreeMap::new();
         let mut repeated: std::collections::BTreeSet<i64> = std::collections::BTreeSet::new();
         for (_, phase, pose) in &lead {
@@ -265,14 +265,14 @@ pub fn report(cell: &Cell, messages: &[Received], meta: &Meta) -> anyhow::Result
         }
         let n = rows.len().max(1) as f64;
         slaves.push(SlaveErrors {
-            arm: arm.id.clone(),
-            leader: leader_id.clone(),
+            arm: arm.id.to_string(),
+            leader: leader_id.to_string(),
             samples: rows.len(),
             max,
             max_at,
             rms: sq.map(|s| (s / n).sqrt()),
         });
-        curves.push((arm.id.clone(), rows));
+        curves.push((arm.id.to_string(), rows));
     }
     let mut events = Vec::new();
     let mut last: BTreeMap<String, String> = BTreeMap::new();
@@ -293,7 +293,7 @@ pub fn report(cell: &Cell, messages: &[Received], meta: &Meta) -> anyhow::Result
     }
     Ok((
         Report {
-            cell: cell.name.clone(),
+            cell: cell.name.to_string(),
             slaves,
             events,
             agents: meta.agent_reports.clone(),
@@ -307,13 +307,13 @@ pub fn write_csvs(cell: &Cell, messages: &[Received], dir: &Path) -> anyhow::Res
     for arm in &cell.arms {
         let dof = arm.chain().dof();
         // Commanded: the arm's planned samples it executed (up to its last measurement).
-        let last_measured = by_stamp(messages, &arm.id, PoseSource::Measured)
+        let last_measured = by_stamp(messages, arm.id.as_str(), PoseSource::Measured)
             .last()
             .map_or(0, |p| p.stamp.unix_nanos);
         let mut text = csv_header(dof);
         text.push('\n');
         let mut prev = arm.home.clone();
-        for p in by_stamp(messages, &arm.id, PoseSource::Planned) {
+        for p in by_stamp(messages, arm.id.as_str(), PoseSource::Planned) {
             if p.stamp.unix_nanos > last_measured {
                 break;
             }
@@ -458,7 +458,7 @@ pub fn write_report(
         let (angles, speeds) = joint_charts(&format!("{} (measured)", arm.id), &times, &joints);
         angle_charts.push(angles);
         speed_charts.push(speeds);
-        let world = measured_world(cell, &arm.id, messages);
+        let world = measured_world(cell, arm.id.as_str(), messages);
         top = top.with_series(
             arm.id.clone(),
             world

@@ -76,4 +76,6 @@ pub use message::{
     Message, MessageBody, MessageKind, Pose, PoseSample, PoseSource, SpeedRequest, Stamp,
     UnknownFaultCode,
 };
-pub use validate::{MAX_SEGMENT_LEN, MAX_TEXT_BYTES, QUAT_NORM_TOLERANCE, Validate};
+pub use validate::{
+    MAX_SEGMENT_LEN, MAX_TEXT_BYTES, QUAT_NORM_TOLERANCE, Validate, segment_problem,
+};

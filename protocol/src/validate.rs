@@ -23,9 +23,16 @@ pub trait Validate {
     fn validate(&self) -> Result<(), ProtocolError>;
 }
 
-/// Check that `s` is a valid key-expression segment: 1–64 bytes of `[A-Za-z0-9_-]`, not starting
-/// with `_`.
-pub(crate) fn segment_problem(s: &str) -> Option<SegmentProblem> {
+/// Why `s` is not a valid key-expression segment (1–64 bytes of `[A-Za-z0-9_-]`, not starting
+/// with `_`), or `None` if it is one. The one rule behind [`ArmId`](crate::ArmId),
+/// [`CellName`](crate::CellName) and any other name that must fit in a key segment.
+///
+/// ```
+/// use armada_protocol::{SegmentProblem, segment_problem};
+/// assert_eq!(segment_problem("rack-2"), None);
+/// assert_eq!(segment_problem("_group"), Some(SegmentProblem::Reserved));
+/// ```
+pub fn segment_problem(s: &str) -> Option<SegmentProblem> {
     if s.is_empty() {
         return Some(SegmentProblem::Empty);
     }

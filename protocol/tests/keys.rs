@@ -217,6 +217,46 @@ fn a_long_bad_key_is_clipped_in_the_error() {
     }
 }
 
+#[test]
+fn names_compare_with_strings_both_ways() {
+    let a = arm();
+    let (same, other) = (String::from("master"), String::from("slave"));
+    assert_eq!(a, "master");
+    assert_eq!(a, *"master");
+    assert_eq!(a, same);
+    assert_eq!("master", a);
+    assert_eq!(*"master", a);
+    assert_eq!(same, a);
+    assert_ne!(a, "slave");
+    assert_ne!("slave", a);
+    assert_ne!(a, other);
+    assert_ne!(other, a);
+    let c = cell();
+    let text = c.to_string();
+    assert_eq!(c, text);
+    assert_eq!(text, c);
+}
+
+#[test]
+fn the_segment_rule_is_public_and_is_the_names_rule() {
+    for s in ["rack-2", "_group", "", "a/b", &"x".repeat(65)] {
+        assert_eq!(
+            armada_protocol::segment_problem(s).is_none(),
+            ArmId::new(s).is_ok(),
+            "{s:?}"
+        );
+        assert_eq!(
+            armada_protocol::segment_problem(s).is_none(),
+            CellName::new(s).is_ok(),
+            "{s:?}"
+        );
+    }
+    assert_eq!(
+        armada_protocol::segment_problem("_x"),
+        Some(SegmentProblem::Reserved)
+    );
+}
+
 proptest! {
     #[test]
     fn arm_keys_round_trip(c in strategies::cell_name(), a in strategies::arm_id(), s in strategies::stream()) {

@@ -16,7 +16,7 @@ fn cell(path: &str) -> Cell {
 }
 
 fn hub(cell: &Cell) -> Monitor {
-    Monitor::hub(&cell.name).unwrap()
+    Monitor::hub(cell.name.as_str()).unwrap()
 }
 
 /// Latest version of each planned sample of `arm`, by execution time.
@@ -36,16 +36,23 @@ fn states(m: &Monitor, cell: &Cell) -> String {
     m.with_log(|l| {
         cell.arms
             .iter()
-            .map(|a| format!("{}: {:?}", a.id, l.status(&a.id).map(|(_, s)| s.clone())))
+            .map(|a| {
+                format!(
+                    "{}: {:?}",
+                    a.id,
+                    l.status(a.id.as_str()).map(|(_, s)| s.clone())
+                )
+            })
             .collect::<Vec<_>>()
             .join("; ")
     })
 }
 
 fn all_in(log: &Log, cell: &Cell, state: &str) -> bool {
-    cell.arms
-        .iter()
-        .all(|a| log.status(&a.id).is_some_and(|(_, s)| s.name() == state))
+    cell.arms.iter().all(|a| {
+        log.status(a.id.as_str())
+            .is_some_and(|(_, s)| s.name() == state)
+    })
 }
 
 fn shutdown(monitor: &Monitor, procs: Vec<Process>) -> Vec<(Option<i32>, String)> {
@@ -264,7 +271,7 @@ fn measured_tracking_slave_follows_a_disturbed_master() {
 fn wait_running_past(m: &Monitor, c: &Cell, t: f64) {
     m.wait_until(RUN, "running", |l| {
         all_in(l, c, "running")
-            && l.poses(&c.arms[c.master].id, PoseSource::Measured)
+            && l.poses(c.arms[c.master].id.as_str(), PoseSource::Measured)
                 .last()
                 .is_some_and(|(_, p)| p.stamp.phase_time > t)
     })
@@ -283,7 +290,7 @@ fn group(path: &str, c: &Cell, odd: Option<(&str, &[&str])>) -> (Monitor, Vec<Pr
                 Some((arm, flags)) if arm == a.id => flags,
                 _ => &[],
             };
-            Process::agent(path, &a.id, &ep, extra).unwrap()
+            Process::agent(path, a.id.as_str(), &ep, extra).unwrap()
         })
         .collect();
     (m, procs)
@@ -410,7 +417,7 @@ fn a_slave_out_of_reach_stops_the_group_before_anything_moves() {
             .any(|r| matches!(&r.message, armada_protocol::Message::GroupCommand(g) if matches!(g.command, Command::Start { .. })));
         assert!(!started, "the group was started");
         for arm in &c.arms {
-            for (_, j) in l.joints(&arm.id) {
+            for (_, j) in l.joints(arm.id.as_str()) {
                 for (q, h) in j.positions.iter().zip(&arm.home) {
                     assert!((q - h).abs() < 1e-4, "{} moved", arm.id);
                 }
@@ -496,7 +503,7 @@ fn armada_command_holds_and_resumes_a_running_group() {
     let procs: Vec<Process> = c
         .arms
         .iter()
-        .map(|a| Process::agent(path, &a.id, &hub, &["--until", "1.5"]).unwrap())
+        .map(|a| Process::agent(path, a.id.as_str(), &hub, &["--until", "1.5"]).unwrap())
         .collect();
     // Connected to the hub only, the command meets the agents by gossip and talks to them.
     let command = |args: &[&str]| {
@@ -511,7 +518,7 @@ fn armada_command_holds_and_resumes_a_running_group() {
     command(&["hold", "--reason", "tea break"]);
     m.wait_until(Duration::from_secs(2), "both hold", |l| {
         c.arms.iter().all(|a| {
-            matches!(l.status(&a.id), Some((_, ArmState::Holding { reason })) if reason == "tea break")
+            matches!(l.status(a.id.as_str()), Some((_, ArmState::Holding { reason })) if reason == "tea break")
         })
     })
     .unwrap_or_else(|e| panic!("{e}: {}", states(&m, &c)));

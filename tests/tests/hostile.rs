@@ -39,7 +39,7 @@ fn a_million_hostile_packets_are_counted_and_dropped_by_a_live_agent() {
     let _serial = serial();
     let path = "tests/cells/turn-pair.toml";
     let cell = Cell::load(workspace_root().join(path)).unwrap();
-    let hub = Monitor::hub(&cell.name).unwrap();
+    let hub = Monitor::hub(cell.name.as_str()).unwrap();
     let ep = hub.endpoint().unwrap().to_string();
     // The slave alone (its master never starts): it waits at home, commanding its home pose
     // every period, subscribed to its leader's pose, the group commands, every status and

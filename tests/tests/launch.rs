@@ -81,7 +81,7 @@ fn maxima_from_csvs(cell: &Cell, dir: &Path) -> Vec<(String, [f64; 3])> {
                 max[c] = max[c].max((p[c] * 1e3).abs());
             }
         }
-        out.push((arm.id.clone(), max));
+        out.push((arm.id.to_string(), max));
     }
     out
 }

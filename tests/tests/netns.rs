@@ -66,7 +66,7 @@ impl Group {
             })
             .collect();
         let monitor = Monitor::open(
-            &cell.name,
+            cell.name.as_str(),
             &ZenohOptions {
                 listen: observers.values().cloned().collect(),
                 ..Default::default()
@@ -125,7 +125,13 @@ impl Group {
             self.cell
                 .arms
                 .iter()
-                .map(|a| format!("{}: {:?}", a.id, l.status(&a.id).map(|(_, s)| s.clone())))
+                .map(|a| {
+                    format!(
+                        "{}: {:?}",
+                        a.id,
+                        l.status(a.id.as_str()).map(|(_, s)| s.clone())
+                    )
+                })
                 .collect::<Vec<_>>()
                 .join("; ")
         })
@@ -641,7 +647,7 @@ fn a_calibration_mismatch_across_namespaces_stops_the_group_before_it_starts() {
             "{hold}"
         );
         for arm in &g.cell.arms {
-            for (_, j) in l.joints(&arm.id) {
+            for (_, j) in l.joints(arm.id.as_str()) {
                 for (q, h) in j.positions.iter().zip(&arm.home) {
                     assert!((q - h).abs() < 1e-4, "{} moved", arm.id);
                 }

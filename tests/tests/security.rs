@@ -151,7 +151,7 @@ fn stranger(cell: &Cell, endpoint: &str, tls: &str, n: usize) -> Monitor {
     )
     .unwrap();
     Monitor::open(
-        &cell.name,
+        cell.name.as_str(),
         &ZenohOptions {
             config: Some(file),
             listen: vec!["tcp/127.0.0.1:0".into()],
@@ -173,7 +173,7 @@ fn strangers_get_nothing_and_a_member_cannot_publish_the_masters_samples() {
     let o = Cell::load(&other).unwrap();
 
     let hub = Monitor::hub_with(
-        &c.name,
+        c.name.as_str(),
         SessionSecurity::of_cell(&c, LAUNCHER_IDENTITY).unwrap(),
     )
     .unwrap();
@@ -212,7 +212,7 @@ fn strangers_get_nothing_and_a_member_cannot_publish_the_masters_samples() {
 
     // A member with the slave's own certificate that publishes on the master's key.
     let forger = Monitor::open(
-        &c.name,
+        c.name.as_str(),
         &ZenohOptions {
             connect: vec![ep.clone()],
             security: SessionSecurity::of_cell(&c, "east").unwrap(),

@@ -377,7 +377,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         return Err(AgentError::UnknownArm {
             arm: cfg.arm.clone(),
             cell: cfg.cell.display().to_string(),
-            arms: cell.arms.iter().map(|a| a.id.clone()).collect(),
+            arms: cell.arms.iter().map(|a| a.id.to_string()).collect(),
         });
     };
     let cell_name = CellName::new(cell.name.clone())?;
@@ -385,7 +385,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     // A secured cell: this arm's certificate and the cell's access control.
     let mut zenoh = cfg.zenoh.clone();
     if zenoh.security.is_none() {
-        zenoh.security = SessionSecurity::of_cell(&cell, &cell.arms[me].id)?;
+        zenoh.security = SessionSecurity::of_cell(&cell, cell.arms[me].id.as_str())?;
     }
     let session = zenoh.open()?;
 
@@ -595,7 +595,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     let mut expected_calibration = HashMap::new();
     for i in 0..cell.arms.len() {
         let c = calibration_of(&cell, i, 0.0)?;
-        expected_calibration.insert(cell.arms[i].id.clone(), c.hash);
+        expected_calibration.insert(cell.arms[i].id.to_string(), c.hash);
     }
 
     let home = cell.arms[me].home.clone();
@@ -726,7 +726,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     drop(subs);
     drop(alive_sub);
     let report = RunReport {
-        arm: agent.cell.arms[agent.me].id.clone(),
+        arm: agent.cell.arms[agent.me].id.to_string(),
         outcome,
         ticks: agent.ticks,
         missed_periods: agent.missed,
@@ -760,7 +760,7 @@ impl Agent {
     }
 
     fn arm_id(&self) -> &str {
-        &self.cell.arms[self.me].id
+        self.cell.arms[self.me].id.as_str()
     }
 
     /// Joints of this arm's offline plan at phase `t` (linear between samples).
@@ -1107,7 +1107,9 @@ impl Agent {
                         let code = FaultCode::PeerExited;
                         let why =
                             format!("arm {arm} left the group (its liveliness token is gone)");
-                        let leader_gone = self.leader.is_some_and(|l| self.cell.arms[l].id == arm);
+                        let leader_gone = self
+                            .leader
+                            .is_some_and(|l| self.cell.arms[l].id == arm.as_str());
                         if leader_gone {
                             self.raise(code, why);
                         } else if !matches!(self.mode, Mode::Finished) {
@@ -1153,7 +1155,7 @@ impl Agent {
         let Some(l) = self.leader else {
             return false;
         };
-        let lid = &self.cell.arms[l].id;
+        let lid = self.cell.arms[l].id.as_str();
         !self.alive.contains(lid) || matches!(self.statuses.get(lid), Some(ArmState::Fault { .. }))
     }
 
@@ -1182,8 +1184,11 @@ impl Agent {
                 }
                 if self.is_master() {
                     let blocked = self.cell.arms.iter().any(|a| {
-                        !self.alive.contains(&a.id)
-                            || matches!(self.statuses.get(&a.id), Some(ArmState::Fault { .. }))
+                        !self.alive.contains(a.id.as_str())
+                            || matches!(
+                                self.statuses.get(a.id.as_str()),
+                                Some(ArmState::Fault { .. })
+                            )
                     });
                     if blocked {
                         tracing::warn!("resume refused: an arm is gone or faulted");
@@ -1315,12 +1320,12 @@ impl Agent {
                     .cell
                     .arms
                     .iter()
-                    .filter(|a| !matches!(self.statuses.get(&a.id), Some(ArmState::Ready)))
-                    .map(|a| match self.statuses.get(&a.id) {
+                    .filter(|a| !matches!(self.statuses.get(a.id.as_str()), Some(ArmState::Ready)))
+                    .map(|a| match self.statuses.get(a.id.as_str()) {
                         Some(ArmState::Fault { code, reason }) => {
                             format!("{} ({}: {reason})", a.id, code.as_str())
                         }
-                        _ => a.id.clone(),
+                        _ => a.id.to_string(),
                     })
                     .collect();
                 self.raise(
@@ -1353,7 +1358,7 @@ impl Agent {
             .cell
             .arms
             .iter()
-            .any(|a| !self.calibrations.contains_key(&a.id));
+            .any(|a| !self.calibrations.contains_key(a.id.as_str()));
         if missing_calibration
             && self
                 .last_calibration_query
@@ -1385,8 +1390,8 @@ impl Agent {
         }
         for a in &self.cell.arms {
             if let (Some(got), Some(want)) = (
-                self.calibrations.get(&a.id),
-                self.expected_calibration.get(&a.id),
+                self.calibrations.get(a.id.as_str()),
+                self.expected_calibration.get(a.id.as_str()),
             ) && got != want
             {
                 let why = format!(
@@ -1398,10 +1403,10 @@ impl Agent {
             }
         }
         let ready = self.cell.arms.iter().all(|a| {
-            self.alive.contains(&a.id)
-                && self.calibrations.contains_key(&a.id)
+            self.alive.contains(a.id.as_str())
+                && self.calibrations.contains_key(a.id.as_str())
                 && (a.id == self.cell.arms[self.me].id
-                    || matches!(self.statuses.get(&a.id), Some(ArmState::Ready)))
+                    || matches!(self.statuses.get(a.id.as_str()), Some(ArmState::Ready)))
         });
         if ready {
             let at = add_seconds(unix_nanos(), 0.25);
@@ -1524,7 +1529,7 @@ impl Agent {
                 if a.id == self.cell.arms[self.me].id {
                     continue;
                 }
-                match seen.get(&a.id) {
+                match seen.get(a.id.as_str()) {
                     Some(t) if seconds_between(*t, now) > limit => stale = Some(a.id.clone()),
                     None => stale = Some(a.id.clone()),
                     _ => {}
@@ -1728,7 +1733,7 @@ impl Agent {
             if self.starved > self.deadline {
                 let leader = self
                     .leader
-                    .map(|l| self.cell.arms[l].id.clone())
+                    .map(|l| self.cell.arms[l].id.to_string())
                     .unwrap_or_default();
                 self.raise(
                     FaultCode::StaleLeader,
@@ -1778,7 +1783,7 @@ impl Agent {
         }
         let leader_done = self.leader.is_some_and(|l| {
             matches!(
-                self.statuses.get(&self.cell.arms[l].id),
+                self.statuses.get(self.cell.arms[l].id.as_str()),
                 Some(ArmState::Finished)
             )
         });

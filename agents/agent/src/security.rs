@@ -62,8 +62,8 @@ impl SessionSecurity {
             });
         }
         Ok(Some(SessionSecurity {
-            cell: cell.name.clone(),
-            arms: cell.arms.iter().map(|a| a.id.clone()).collect(),
+            cell: cell.name.to_string(),
+            arms: cell.arms.iter().map(|a| a.id.to_string()).collect(),
             identity: identity.to_string(),
             ca: cell.security.ca_certificate(),
             certificate: cell.security.certificate(identity),

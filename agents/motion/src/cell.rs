@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use armada_kinematics::{Chain, IkSolver};
+use armada_protocol::{ArmId, CellName, ProtocolError, fnv1a64, segment_problem};
 use nalgebra::Isometry3;
 use serde::Deserialize;
 use toml::Spanned;
@@ -157,7 +158,7 @@ pub enum Role {
 #[derive(Debug, Clone)]
 pub struct Arm {
     /// The arm's id (also its key-expression segment).
-    pub id: String,
+    pub id: ArmId,
     /// The URDF it was loaded from.
     pub urdf: PathBuf,
     /// The URDF text's FNV-1a 64 hash (so peers can tell they run the same model).
@@ -201,7 +202,7 @@ impl Arm {
 #[derive(Debug, Clone)]
 pub struct Cell {
     /// The cell's name (also its key-expression segment).
-    pub name: String,
+    pub name: CellName,
     /// The cell file.
     pub file: PathBuf,
     /// Control period, s.
@@ -262,7 +263,7 @@ impl Cell {
     pub fn identities(&self) -> Vec<String> {
         self.arms
             .iter()
-            .map(|a| a.id.clone())
+            .map(|a| a.id.to_string())
             .chain(std::iter::once(LAUNCHER_IDENTITY.to_string()))
             .collect()
     }
@@ -279,25 +280,6 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, column)
-}
-
-/// Whether `s` can be a key-expression segment: 1–64 of `[A-Za-z0-9_-]`, not starting with `_`.
-pub fn valid_segment(s: &str) -> bool {
-    !s.is_empty()
-        && s.len() <= 64
-        && !s.starts_with('_')
-        && s.bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
-}
-
-/// FNV-1a 64 of some bytes (used for model hashes).
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 struct Resolver<'a> {
@@ -324,6 +306,21 @@ impl Resolver<'_> {
         }
     }
 
+    /// A name that fails the protocol's segment rule, as an error at `offset` naming `key`.
+    fn name_err(
+        &self,
+        offset: usize,
+        key: impl Into<String>,
+        source: ProtocolError,
+    ) -> MotionError {
+        MotionError::CellName {
+            file: self.path.to_path_buf(),
+            line: Some(self.line(offset)),
+            key: key.into(),
+            source: Box::new(source),
+        }
+    }
+
     fn pose(
         &self,
         spec: &PoseSpec,
@@ -346,14 +343,8 @@ impl Resolver<'_> {
     }
 
     fn resolve(&self, file: CellFile) -> Result<Cell, MotionError> {
-        let name = file.name.get_ref().clone();
-        if !valid_segment(&name) {
-            return Err(self.err(
-                Some(file.name.span().start),
-                "name",
-                format!("`{name}` must be 1–64 letters, digits, `-` or `_`, not starting with `_`"),
-            ));
-        }
+        let name = CellName::new(file.name.get_ref().as_str())
+            .map_err(|e| self.name_err(file.name.span().start, "name", e))?;
         let period = *file.period.get_ref();
         if !(period.is_finite() && period > 0.0 && period <= 0.1) {
             return Err(self.err(
@@ -390,30 +381,19 @@ impl Resolver<'_> {
         let dir = self.path.parent().unwrap_or(Path::new("."));
 
         // First pass: ids, so that `follows` can refer forward.
-        let ids: Vec<String> = file
-            .arm
-            .iter()
-            .map(|a| a.get_ref().id.get_ref().clone())
-            .collect();
+        let mut ids: Vec<ArmId> = Vec::with_capacity(file.arm.len());
         for (i, a) in file.arm.iter().enumerate() {
-            let id = &ids[i];
             let span = a.get_ref().id.span().start;
-            if !valid_segment(id) {
-                return Err(self.err(
-                    Some(span),
-                    format!("arm[{i}].id"),
-                    format!(
-                        "`{id}` must be 1–64 letters, digits, `-` or `_`, not starting with `_`"
-                    ),
-                ));
-            }
-            if ids[..i].contains(id) {
+            let id = ArmId::new(a.get_ref().id.get_ref().as_str())
+                .map_err(|e| self.name_err(span, format!("arm[{i}].id"), e))?;
+            if ids.contains(&id) {
                 return Err(self.err(
                     Some(span),
                     format!("arm[{i}].id"),
                     format!("`{id}` is used twice"),
                 ));
             }
+            ids.push(id);
         }
 
         let mut arms = Vec::with_capacity(file.arm.len());
@@ -440,13 +420,13 @@ impl Resolver<'_> {
             let chain = Chain::from_urdf_file(&urdf, a.base_link.as_deref(), a.tip.as_deref())
                 .map_err(|source| MotionError::Robot {
                     file: self.path.to_path_buf(),
-                    arm: id.clone(),
+                    arm: id.to_string(),
                     source,
                 })?;
             let dof = chain.dof();
             let solver = IkSolver::new(chain).map_err(|source| MotionError::Robot {
                 file: self.path.to_path_buf(),
-                arm: id.clone(),
+                arm: id.to_string(),
                 source,
             })?;
 
@@ -499,17 +479,20 @@ impl Resolver<'_> {
                     .collect(),
             };
 
-            let machine = match &a.machine {
-                Some(m) if !valid_segment(m.get_ref()) => {
-                    return Err(self.err(
-                        Some(m.span().start),
-                        key("machine"),
-                        "must be 1–64 letters, digits, `-` or `_`",
-                    ));
-                }
-                Some(m) => Some(m.get_ref().clone()),
-                None => None,
-            };
+            // A machine name follows the same segment rule as arm ids (it names a host entry).
+            if let Some(m) = &a.machine
+                && let Some(problem) = segment_problem(m.get_ref())
+            {
+                return Err(self.err(
+                    Some(m.span().start),
+                    key("machine"),
+                    format!(
+                        "`{}` must be 1–64 letters, digits, `-` or `_`: {problem}",
+                        m.get_ref()
+                    ),
+                ));
+            }
+            let machine = a.machine.as_ref().map(|m| m.get_ref().clone());
 
             let role = match (&a.task, &a.follows, &a.coupling) {
                 (Some(task), None, None) => {
@@ -562,11 +545,12 @@ impl Resolver<'_> {
                 }
                 (None, Some(f), Some(c)) => {
                     let leader_id = f.get_ref();
-                    let Some(leader) = ids.iter().position(|x| x == leader_id) else {
+                    let Some(leader) = ids.iter().position(|x| x == leader_id.as_str()) else {
+                        let known: Vec<&str> = ids.iter().map(ArmId::as_str).collect();
                         return Err(self.err(
                             Some(f.span().start),
                             key("follows"),
-                            format!("unknown arm `{leader_id}`; arms are: {}", ids.join(", ")),
+                            format!("unknown arm `{leader_id}`; arms are: {}", known.join(", ")),
                         ));
                     };
                     if leader == i {
@@ -622,7 +606,7 @@ impl Resolver<'_> {
             ));
         };
         let order = self.topological_order(&arms, master)?;
-        let security = self.security(file.security.as_ref(), &name, dir)?;
+        let security = self.security(file.security.as_ref(), name.as_str(), dir)?;
         Ok(Cell {
             name,
             file: self.path.to_path_buf(),
@@ -745,7 +729,7 @@ impl Resolver<'_> {
         Ok(order)
     }
 
-    fn index(&self, arms: &[Arm], id: &str) -> usize {
-        arms.iter().position(|a| a.id == id).unwrap_or(0)
+    fn index(&self, arms: &[Arm], id: &ArmId) -> usize {
+        arms.iter().position(|a| a.id == *id).unwrap_or(0)
     }
 }

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use armada_kinematics::KinematicsError;
+use armada_protocol::ProtocolError;
 
 /// Which kind of joint limit a preflight check found exceeded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,6 +68,19 @@ pub enum MotionError {
         key: String,
         /// What is wrong.
         detail: String,
+    },
+    /// A name in the cell file (the cell's `name`, an arm's `id`) is not a valid
+    /// key-expression segment.
+    #[error("{}{}: `{key}`: {source}", .file.display(), line_suffix(*.line))]
+    CellName {
+        /// The cell file.
+        file: PathBuf,
+        /// 1-based line of the value, when known.
+        line: Option<usize>,
+        /// The key path, e.g. `name` or `arm[1].id`.
+        key: String,
+        /// What the protocol's segment rule said (boxed: it is large, and rare).
+        source: Box<ProtocolError>,
     },
     /// An arm's robot description could not be used.
     #[error("{}: arm `{arm}`: {source}", .file.display())]

@@ -186,7 +186,7 @@ pub fn ik_failure(arm: &Arm, t: f64, e: KinematicsError) -> MotionError {
             upper,
             ..
         } => MotionError::Limit {
-            arm: arm.id.clone(),
+            arm: arm.id.to_string(),
             time: t,
             joint: joint + 1,
             kind: LimitKind::Position,
@@ -194,7 +194,7 @@ pub fn ik_failure(arm: &Arm, t: f64, e: KinematicsError) -> MotionError {
             limit: if value < lower { lower } else { upper },
         },
         other => MotionError::Unreachable {
-            arm: arm.id.clone(),
+            arm: arm.id.to_string(),
             time: t,
             detail: other.to_string(),
         },
@@ -204,7 +204,7 @@ pub fn ik_failure(arm: &Arm, t: f64, e: KinematicsError) -> MotionError {
 fn robot(cell: &Cell, i: usize, source: KinematicsError) -> MotionError {
     MotionError::Robot {
         file: cell.file.clone(),
-        arm: cell.arms[i].id.clone(),
+        arm: cell.arms[i].id.to_string(),
         source,
     }
 }
@@ -258,7 +258,7 @@ fn sample(cell: &Cell, setup: &Setup, scale: f64, limit: Option<f64>) -> Result<
         .arms
         .iter()
         .map(|a| ArmPlan {
-            id: a.id.clone(),
+            id: a.id.to_string(),
             tcp: Vec::with_capacity(times.len()),
             joints: Vec::with_capacity(times.len()),
             world: Vec::with_capacity(times.len()),
@@ -353,7 +353,7 @@ fn check(cell: &Cell, plan: &Plan) -> Result<Option<(f64, MotionError)>, MotionE
                         joint.limits.upper
                     };
                     return Err(MotionError::Limit {
-                        arm: arm.id.clone(),
+                        arm: arm.id.to_string(),
                         time: t,
                         joint: j + 1,
                         kind: LimitKind::Position,
@@ -371,7 +371,7 @@ fn check(cell: &Cell, plan: &Plan) -> Result<Option<(f64, MotionError)>, MotionE
                 let vmax = joint.limits.velocity;
                 if step > FLIP_MIN.max(4.0 * vmax * dt) {
                     return Err(MotionError::BranchFlip {
-                        arm: arm.id.clone(),
+                        arm: arm.id.to_string(),
                         time: t,
                         joint: j + 1,
                         step,
@@ -383,7 +383,7 @@ fn check(cell: &Cell, plan: &Plan) -> Result<Option<(f64, MotionError)>, MotionE
                         worst = Some((
                             ratio,
                             MotionError::Limit {
-                                arm: arm.id.clone(),
+                                arm: arm.id.to_string(),
                                 time: t,
                                 joint: j + 1,
                                 kind,
@@ -442,7 +442,7 @@ fn finish(cell: &Cell, mut plan: Plan, scale: f64, setup: &Setup) -> Plan {
 fn summarise(arm: &Arm, ap: &ArmPlan, dt: f64, scale: f64) -> ArmSummary {
     let joints = arm.chain().joints();
     let mut s = ArmSummary {
-        id: arm.id.clone(),
+        id: arm.id.to_string(),
         max_joint_speed: 0.0,
         max_joint_speed_joint: 1,
         max_joint_acceleration: 0.0,

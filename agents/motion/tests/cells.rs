@@ -297,3 +297,76 @@ fn security_section_errors_name_line_and_key() {
     let (line, key, _) = invalid("sec-empty", &body);
     assert_eq!((line, key.as_str()), (Some(12), "security.certs"));
 }
+
+#[test]
+fn names_follow_the_protocol_segment_rule_with_file_line_and_key() {
+    // A bad arm id: the protocol's error, with the cell file, the line and the key.
+    match load("bad-id", &arm("a/b", TASK)) {
+        Err(
+            ref e @ MotionError::CellName {
+                line: Some(5),
+                ref key,
+                ref source,
+                ..
+            },
+        ) => {
+            assert!(
+                matches!(
+                    **source,
+                    armada_protocol::ProtocolError::InvalidSegment { .. }
+                ),
+                "{source:?}"
+            );
+            assert_eq!(key, "arm[0].id");
+            let text = e.to_string();
+            assert!(text.contains("bad-id.toml:5"), "{text}");
+            assert!(text.contains("a/b"), "{text}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A reserved (leading `_`) cell name.
+    match load("_reserved", &arm("a", TASK)) {
+        Err(MotionError::CellName {
+            line: Some(1),
+            key,
+            source,
+            ..
+        }) => {
+            assert_eq!(key, "name");
+            assert!(
+                matches!(
+                    *source,
+                    armada_protocol::ProtocolError::InvalidSegment {
+                        problem: armada_protocol::SegmentProblem::Reserved,
+                        ..
+                    }
+                ),
+                "{source:?}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // A machine name follows the same rule.
+    let (line, key, detail) = invalid(
+        "bad-machine",
+        &arm("a", &format!("{TASK}\nmachine = \"_m\"")),
+    );
+    assert_eq!(line, Some(9));
+    assert!(
+        key.ends_with("machine") && detail.contains("reserved"),
+        "{key}: {detail}"
+    );
+}
+
+#[test]
+fn ids_are_protocol_names_and_the_model_hash_is_the_protocol_hash() {
+    let cell = load("typed", &arm("a", TASK)).unwrap();
+    let id: &armada_protocol::ArmId = &cell.arms[0].id;
+    assert_eq!(id, "a");
+    let name: &armada_protocol::CellName = &cell.name;
+    assert_eq!(name, "typed");
+    let urdf = std::fs::read(&cell.arms[0].urdf).unwrap();
+    assert_eq!(cell.arms[0].model_hash, armada_protocol::fnv1a64(&urdf));
+    assert_eq!(cell.index_of("a"), Some(0));
+    assert!(cell.arm("b").is_none());
+}

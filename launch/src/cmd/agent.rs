@@ -123,7 +123,7 @@ pub fn disturb(args: &DisturbArgs) -> anyhow::Result<()> {
     let mut options = zenoh_options(&args.zenoh);
     // A secured cell: the operator's identity (the launcher's certificate).
     options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
-    let monitor = Monitor::open(&cell.name, &options)?;
+    let monitor = Monitor::open(cell.name.as_str(), &options)?;
     // Give the session a moment to meet its peers before publishing.
     std::thread::sleep(Duration::from_millis(500));
     monitor.send(Command::Disturb {

@@ -212,7 +212,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
         cmd.arg("agent")
             .arg("--cell")
             .arg(&cell_path)
-            .args(["--arm", &arm.id])
+            .args(["--arm", arm.id.as_str()])
             .args(["--until", &a.seconds.to_string()])
             .args(["--linger", "1", "--start-timeout", "60"])
             .arg("--timing")
@@ -235,7 +235,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
             .spawn()
             .with_context(|| format!("starting the agent of {}", arm.id))?;
         agents.push(Agent {
-            arm: arm.id.clone(),
+            arm: arm.id.to_string(),
             child,
             rss_kib: Vec::new(),
         });
@@ -365,7 +365,7 @@ fn analyse(
     let mut missed = 0;
     let mut outcomes = Vec::new();
     for (i, arm) in cell.arms.iter().enumerate() {
-        let report = reports.get(&arm.id).cloned().unwrap_or_default();
+        let report = reports.get(arm.id.as_str()).cloned().unwrap_or_default();
         missed += report
             .get("missed_periods")
             .and_then(serde_json::Value::as_u64)
@@ -374,7 +374,7 @@ fn analyse(
         solve_worst = worst(solve_worst, solve);
         compute_worst = worst(compute_worst, summary_field(&report, "compute_us"));
         outcomes.push((
-            arm.id.clone(),
+            arm.id.to_string(),
             report
                 .get("outcome")
                 .and_then(serde_json::Value::as_str)

@@ -57,8 +57,8 @@ pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
             args.wait
         )));
     }
-    let monitor = Monitor::open(&cell.name, &zenoh_options(&args.zenoh))?;
-    let arms: Vec<String> = cell.arms.iter().map(|a| a.id.clone()).collect();
+    let monitor = Monitor::open(cell.name.as_str(), &zenoh_options(&args.zenoh))?;
+    let arms: Vec<String> = cell.arms.iter().map(|a| a.id.to_string()).collect();
     // Peers do not relay, so an arm whose liveliness token we see is one we talk to directly.
     let _ = monitor.wait_until(
         Duration::from_secs_f64(args.wait),

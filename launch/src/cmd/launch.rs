@@ -129,7 +129,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                     .arms
                     .iter()
                     .filter(|a| a.machine.as_deref() == Some(host))
-                    .map(|a| a.id.clone())
+                    .map(|a| a.id.to_string())
                     .collect();
                 if arms.is_empty() {
                     return Err(input(format!(
@@ -146,7 +146,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                 (arms, opts, m.agents.clone())
             }
             (None, None) => {
-                let arms = cell.arms.iter().map(|a| a.id.clone()).collect();
+                let arms = cell.arms.iter().map(|a| a.id.to_string()).collect();
                 (arms, zenoh_options(&args.zenoh), None)
             }
             _ => return Err(input("--host and --hosts go together")),
@@ -168,14 +168,14 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         )));
     }
     let monitor = if options.listen.is_empty() && options.config.is_none() {
-        let m = Monitor::hub_with(&cell.name, options.security.clone())?;
+        let m = Monitor::hub_with(cell.name.as_str(), options.security.clone())?;
         options.listen = m
             .endpoint()
             .map(|e| vec![e.to_string()])
             .unwrap_or_default();
         m
     } else {
-        Monitor::open(&cell.name, &options)?
+        Monitor::open(cell.name.as_str(), &options)?
     };
     let hub = options
         .listen
@@ -235,7 +235,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     let mut worst_mm: f64 = 0.0;
     let interrupted = ctrl_c_flag();
     let progress = Progress::new(duration, std::io::stderr().is_terminal());
-    let master = cell.arms[cell.master].id.clone();
+    let master = cell.arms[cell.master].id.to_string();
     let deadline = Instant::now() + Duration::from_secs_f64(duration * 3.0 + 90.0);
     let failure: Option<String> = loop {
         std::thread::sleep(Duration::from_millis(50));
@@ -251,15 +251,18 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
             let done = cell
                 .arms
                 .iter()
-                .all(|a| matches!(l.status(&a.id), Some((_, ArmState::Finished))));
-            let fault = cell.arms.iter().find_map(|a| match l.status(&a.id) {
-                Some((_, ArmState::Fault { code, reason })) => Some(format!(
-                    "arm {} faulted ({}): {reason}",
-                    a.id,
-                    code.as_str()
-                )),
-                _ => None,
-            });
+                .all(|a| matches!(l.status(a.id.as_str()), Some((_, ArmState::Finished))));
+            let fault = cell
+                .arms
+                .iter()
+                .find_map(|a| match l.status(a.id.as_str()) {
+                    Some((_, ArmState::Fault { code, reason })) => Some(format!(
+                        "arm {} faulted ({}): {reason}",
+                        a.id,
+                        code.as_str()
+                    )),
+                    _ => None,
+                });
             let phase = l
                 .poses(&master, PoseSource::Measured)
                 .last()
@@ -291,9 +294,9 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         // Everyone else holds first (they react by themselves); give them a moment to say so.
         let _ = monitor.wait_until(Duration::from_secs(2), "the group holds", |l| {
             cell.arms.iter().all(|a| {
-                !l.alive.contains(&a.id)
+                !l.alive.contains(a.id.as_str())
                     || matches!(
-                        l.status(&a.id),
+                        l.status(a.id.as_str()),
                         Some((
                             _,
                             ArmState::Holding { .. } | ArmState::Fault { .. } | ArmState::Finished
@@ -320,7 +323,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     let dir = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&cell.name));
+        .unwrap_or_else(|| PathBuf::from("runs").join(cell.name.as_str()));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let messages = monitor.drain();
     let meta = Meta {
@@ -452,13 +455,13 @@ fn latest_error_mm(
         else {
             continue;
         };
-        let Some((key, phase)) = newest.get(&arm.id) else {
+        let Some((key, phase)) = newest.get(arm.id.as_str()) else {
             continue;
         };
         let l = &cell.arms[*leader];
         let (Some(mine), Some(theirs)) = (
-            latest.get(&(arm.id.clone(), *key)),
-            latest.get(&(l.id.clone(), *key)),
+            latest.get(&(arm.id.to_string(), *key)),
+            latest.get(&(l.id.to_string(), *key)),
         ) else {
             continue;
         };
