@@ -295,13 +295,16 @@ fn sample(cell: &Cell, setup: &Setup, scale: f64, limit: Option<f64>) -> Result<
         progress.push(ms.progress);
         for &i in &cell.order {
             let arm = &cell.arms[i];
-            let tcp = match (&arm.role, &setup.relative[i]) {
-                (Role::Slave { leader, .. }, Some(rel)) => {
-                    let w = world_cmd[*leader] * rel.at(ms.progress);
+            let constrained = match arm.role {
+                Role::Slave { leader, .. } => setup.constraint(i, &world_cmd[leader], ms.progress),
+                Role::Master { .. } => None,
+            };
+            let tcp = match constrained {
+                Some(w) => {
                     world_cmd[i] = w;
                     arm.base.inverse() * w
                 }
-                _ => {
+                None => {
                     world_cmd[i] = arm.base * ms.pose;
                     ms.pose
                 }
@@ -416,15 +419,15 @@ fn finish(cell: &Cell, mut plan: Plan, scale: f64, setup: &Setup) -> Plan {
     let dt = cell.period;
     let first_coord = plan.times.iter().position(|t| *t >= -1e-12).unwrap_or(0);
     // Relative errors of the realised slave poses against the constraint on the realised leader.
-    let setup_rel = &setup.relative;
     for (i, arm) in cell.arms.iter().enumerate() {
-        let (Role::Slave { leader, .. }, Some(rel)) = (&arm.role, &setup_rel[i]) else {
+        let Role::Slave { leader, .. } = arm.role else {
             continue;
         };
         let errs: Vec<([f64; 3], [f64; 3])> = (first_coord..plan.times.len())
-            .map(|k| {
-                let constraint = plan.arms[*leader].world[k] * rel.at(plan.progress[k]);
-                relative_error(&constraint, &plan.arms[i].world[k])
+            .filter_map(|k| {
+                let constraint =
+                    setup.constraint(i, &plan.arms[leader].world[k], plan.progress[k])?;
+                Some(relative_error(&constraint, &plan.arms[i].world[k]))
             })
             .collect();
         plan.arms[i].relative_error = errs;

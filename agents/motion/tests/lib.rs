@@ -3,6 +3,7 @@
 
 mod cells;
 mod common;
+mod constraint;
 mod laws;
 mod planning;
 mod preflight;

@@ -381,7 +381,7 @@ fn analyse(
                 .unwrap_or("no report")
                 .to_string(),
         ));
-        let (Role::Slave { leader, .. }, Some(rel)) = (&arm.role, setup.relative[i]) else {
+        let Role::Slave { leader, .. } = &arm.role else {
             continue;
         };
         let records = timing::read(&out.join(format!("{}.timing.csv", arm.id)))?;
@@ -396,9 +396,9 @@ fn analyse(
             }
         }
         let leader_base = cell.arms[*leader].base;
-        let constraint = |t: f64| -> Isometry3<f64> {
+        let constraint = |t: f64| -> Option<Isometry3<f64>> {
             let s = setup.path.sample(t, plan.time_scale);
-            leader_base * s.pose * rel.at(s.progress)
+            setup.constraint(i, &(leader_base * s.pose), s.progress)
         };
         for (period, stamp, phase) in &records.used {
             if *phase < 0.0 {
@@ -410,7 +410,10 @@ fn analyse(
             }
             // The phase of the period itself (rate 1 while running).
             let t_now = phase + lag as f64 * 1e-9;
-            let (p, r) = relative_error(&constraint(t_now), &constraint(*phase));
+            let (Some(now), Some(used)) = (constraint(t_now), constraint(*phase)) else {
+                continue;
+            };
+            let (p, r) = relative_error(&now, &used);
             pos.push((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() * 1e3);
             rot.push(
                 (r[0] * r[0] + r[1] * r[1] + r[2] * r[2])

@@ -451,8 +451,7 @@ fn latest_error_mm(
     }
     let mut worst: Option<f64> = None;
     for (i, arm) in cell.arms.iter().enumerate() {
-        let (armada_motion::Role::Slave { leader, .. }, Some(rel)) = (&arm.role, setup.relative[i])
-        else {
+        let armada_motion::Role::Slave { leader, .. } = &arm.role else {
             continue;
         };
         let Some((key, phase)) = newest.get(arm.id.as_str()) else {
@@ -466,7 +465,9 @@ fn latest_error_mm(
             continue;
         };
         let u = setup.path.sample(*phase, scale).progress;
-        let constraint = l.base * theirs * rel.at(u);
+        let Some(constraint) = setup.constraint(i, &(l.base * theirs), u) else {
+            continue;
+        };
         let (p, _) = armada_motion::pose::relative_error(&constraint, &(arm.base * mine));
         let e = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() * 1e3;
         worst = Some(worst.map_or(e, |w: f64| w.max(e)));
