@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use armada_motion::plan::Setup;
 use armada_motion::{Cell, Plan, Role as CellRole, plan_with};
-use armada_protocol::{ArmId, Calibration, CellName, FaultCode, Stream, key};
+use armada_protocol::{Calibration, FaultCode, Stream, key};
 use nalgebra::{Isometry3, Translation3, Vector3};
 use zenoh::Wait;
 
@@ -95,7 +95,7 @@ fn calibration_of(cell: &Cell, i: usize, base_error: f64) -> Result<Calibration,
         arm.base.rotation,
     );
     Ok(Calibration::new(
-        ArmId::new(arm.id.clone())?,
+        arm.id.clone(),
         to_wire_pose(&base),
         to_wire_pose(&arm.tool),
         arm.chain().name().to_string(),
@@ -159,15 +159,15 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
             arms: cell.arms.iter().map(|a| a.id.to_string()).collect(),
         });
     };
-    let cell_name = CellName::new(cell.name.clone())?;
-    let id = ArmId::new(cell.arms[me].id.clone())?;
+    let cell_name = cell.name.clone();
+    let id = cell.arms[me].id.clone();
     let (plan, setup, preflight_fault) = preflight(&cell, me, cfg.until);
 
     // The session (a secured cell: this arm's certificate and the cell's access control),
     // then everything this arm publishes and listens to.
     let mut zenoh = cfg.zenoh.clone();
     if zenoh.security.is_none() {
-        zenoh.security = SessionSecurity::of_cell(&cell, &cell.arms[me].id)?;
+        zenoh.security = SessionSecurity::of_cell(&cell, cell.arms[me].id.as_str())?;
     }
     let session = zenoh.open()?;
     let dof = cell.arms[me].chain().dof();
@@ -192,7 +192,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
             Role::Master(Master::new(expected, joints_seen, inbox.tx.clone()))
         }
         CellRole::Slave { leader, track, .. } => {
-            Role::Follower(Box::new(Follower::new(*leader, *track, setup.relative[me])))
+            Role::Follower(Box::new(Follower::new(*leader, *track)))
         }
     };
     let home = cell.arms[me].home.clone();

@@ -315,9 +315,9 @@ pub(crate) fn subscribe(
             .arms
             .iter()
             .any(|a| matches!(&a.role, Role::Slave { leader, .. } if *leader == me));
-        let lid = ArmId::new(cell.arms[*leader].id.clone())?;
+        let lid = &cell.arms[*leader].id;
         subs.push(sub(
-            key::arm(cell_name, &lid, Stream::PosePlanned),
+            key::arm(cell_name, lid, Stream::PosePlanned),
             if followed {
                 wake.clone()
             } else {
@@ -330,7 +330,7 @@ pub(crate) fn subscribe(
         )?);
         if *track == Track::Measured {
             subs.push(sub(
-                key::arm(cell_name, &lid, Stream::PoseMeasured),
+                key::arm(cell_name, lid, Stream::PoseMeasured),
                 quiet.clone(),
                 |m, r| match m {
                     Message::PoseSample(p) => Some(Event::LeaderMeasured(p, r)),
@@ -366,7 +366,7 @@ pub(crate) fn subscribe(
     if cell.arms[me].is_master() {
         // Written by the callback itself: N arms at the control rate must not wake the
         // control loop N times a period.
-        let ids: Vec<String> = cell.arms.iter().map(|a| a.id.clone()).collect();
+        let ids: Vec<ArmId> = cell.arms.iter().map(|a| a.id.clone()).collect();
         let seen = joints_seen.clone();
         let bad_joints = bad.clone();
         subs.push(
@@ -376,7 +376,7 @@ pub(crate) fn subscribe(
                     let received = unix_nanos();
                     match armada_protocol::decode(&sample.payload().to_bytes()) {
                         Ok(Message::JointSample(j)) => {
-                            if let Some(i) = ids.iter().position(|a| j.arm == a.as_str())
+                            if let Some(i) = ids.iter().position(|a| *a == j.arm)
                                 && let Some(t) = seen.get(i)
                             {
                                 t.store(received, Ordering::Relaxed);

@@ -212,7 +212,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
         cmd.arg("agent")
             .arg("--cell")
             .arg(&cell_path)
-            .args(["--arm", &arm.id])
+            .args(["--arm", arm.id.as_str()])
             .args(["--until", &a.seconds.to_string()])
             .args(["--linger", "1", "--start-timeout", "60"])
             .arg("--timing")
@@ -235,7 +235,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
             .spawn()
             .with_context(|| format!("starting the agent of {}", arm.id))?;
         agents.push(Agent {
-            arm: arm.id.clone(),
+            arm: arm.id.to_string(),
             child,
             rss_kib: Vec::new(),
         });
@@ -365,7 +365,7 @@ fn analyse(
     let mut missed = 0;
     let mut outcomes = Vec::new();
     for (i, arm) in cell.arms.iter().enumerate() {
-        let report = reports.get(&arm.id).cloned().unwrap_or_default();
+        let report = reports.get(arm.id.as_str()).cloned().unwrap_or_default();
         missed += report
             .get("missed_periods")
             .and_then(serde_json::Value::as_u64)
@@ -374,14 +374,14 @@ fn analyse(
         solve_worst = worst(solve_worst, solve);
         compute_worst = worst(compute_worst, summary_field(&report, "compute_us"));
         outcomes.push((
-            arm.id.clone(),
+            arm.id.to_string(),
             report
                 .get("outcome")
                 .and_then(serde_json::Value::as_str)
                 .unwrap_or("no report")
                 .to_string(),
         ));
-        let (Role::Slave { leader, .. }, Some(rel)) = (&arm.role, setup.relative[i]) else {
+        let Role::Slave { leader, .. } = &arm.role else {
             continue;
         };
         let records = timing::read(&out.join(format!("{}.timing.csv", arm.id)))?;
@@ -396,9 +396,9 @@ fn analyse(
             }
         }
         let leader_base = cell.arms[*leader].base;
-        let constraint = |t: f64| -> Isometry3<f64> {
+        let constraint = |t: f64| -> Option<Isometry3<f64>> {
             let s = setup.path.sample(t, plan.time_scale);
-            leader_base * s.pose * rel.at(s.progress)
+            setup.constraint(i, &(leader_base * s.pose), s.progress)
         };
         for (period, stamp, phase) in &records.used {
             if *phase < 0.0 {
@@ -410,7 +410,10 @@ fn analyse(
             }
             // The phase of the period itself (rate 1 while running).
             let t_now = phase + lag as f64 * 1e-9;
-            let (p, r) = relative_error(&constraint(t_now), &constraint(*phase));
+            let (Some(now), Some(used)) = (constraint(t_now), constraint(*phase)) else {
+                continue;
+            };
+            let (p, r) = relative_error(&now, &used);
             pos.push((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() * 1e3);
             rot.push(
                 (r[0] * r[0] + r[1] * r[1] + r[2] * r[2])

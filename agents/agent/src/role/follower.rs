@@ -6,7 +6,6 @@ use std::collections::VecDeque;
 use std::time::Instant;
 
 use armada_motion::Track;
-use armada_motion::coupling::Relative;
 use armada_protocol::{ArmState, FaultCode, PoseSample, PoseSource};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -120,8 +119,6 @@ pub(crate) struct Follower {
     leader: usize,
     /// Planned or measured leader poses.
     track: Track,
-    /// The relative pose (constant or along a path), once preflight captured it.
-    relative: Option<Relative>,
     /// The leader's planned poses by execution time.
     planned: LeaderBuffer,
     /// The leader's newest measured pose.
@@ -136,11 +133,10 @@ pub(crate) struct Follower {
 
 impl Follower {
     /// A follower of arm `leader`.
-    pub fn new(leader: usize, track: Track, relative: Option<Relative>) -> Follower {
+    pub fn new(leader: usize, track: Track) -> Follower {
         Follower {
             leader,
             track,
-            relative,
             planned: LeaderBuffer::default(),
             measured: None,
             last_derived: None,
@@ -226,11 +222,11 @@ impl Follower {
         }
     }
 
-    /// The slave's TCP target in its own base from a leader TCP pose (leader base) at phase t.
+    /// The slave's TCP target in its own base from a leader TCP pose (leader base) at phase t:
+    /// the coupling constraint ([`Setup::constraint_in_base`](armada_motion::plan::Setup)).
     fn derive(&self, ctx: &Ctx, leader_tcp: &Isometry3<f64>, t: f64) -> Option<Isometry3<f64>> {
-        let rel = self.relative?;
-        let w = ctx.cell.arms[self.leader].base * leader_tcp * rel.at(ctx.progress(t));
-        Some(ctx.arm().base.inverse() * w)
+        ctx.setup
+            .constraint_in_base(&ctx.cell, ctx.me, leader_tcp, ctx.progress(t))
     }
 
     /// The leader's measured pose extrapolated with its velocity to wall time `w`, and its age.
