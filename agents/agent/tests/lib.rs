@@ -9,6 +9,7 @@ use armada_agent::{AgentConfig, Monitor, Outcome, run};
 use armada_protocol::{Command, Stream};
 use rand::{Rng, SeedableRng};
 
+mod egm;
 mod security;
 
 fn cell_path(name: &str) -> PathBuf {

@@ -3,6 +3,8 @@
 //!
 //! - [`SimServo`] (`sim.rs`): the simulated arm every cell drives unless its `driver` table says
 //!   otherwise.
+//! - [`egm::EgmDriver`] (`egm/`): an ABB arm over Externally Guided Motion, and
+//!   [`egm::EgmEmulator`], the controller's side for tests.
 //!
 //! A driver owns the link to one arm. The agent talks to it in four verbs, in this order:
 //! [`connect`](ArmDriver::connect) (wait for the arm's first state), then every control period
@@ -12,6 +14,7 @@
 //! [`stop`](ArmDriver::stop). A driver that talks to a controller on its own cycle (ABB EGM at
 //! 4 ms, UR RTDE at 2 ms) samples the stamped commands it was given at that cycle's times.
 
+pub mod egm;
 mod sim;
 
 use std::time::Duration;
