@@ -83,24 +83,40 @@ fn command_ramp(drv: &mut EgmDriver) -> (Plan, u64) {
 }
 
 /// Checks during and after the ramp that the emulated robot is where the plan was `lag` s
-/// before (within `tol` rad), and returns the largest error seen.
-fn check_tracking(emu: &EgmEmulator, plan: &Plan, t0: u64, lag: f64, tol: f64) -> f64 {
+/// before: the mean error within `mean_tol` rad and every error within `worst_tol` (the
+/// emulator thread descheduled for a few cycles on a loaded machine falls behind for a
+/// moment). Returns (mean, worst).
+fn check_tracking(
+    emu: &EgmEmulator,
+    plan: &Plan,
+    t0: u64,
+    lag: f64,
+    mean_tol: f64,
+    worst_tol: f64,
+) -> (f64, f64) {
     let end = t0 + 1_000_000_000;
-    let mut worst = 0.0f64;
+    let (mut worst, mut sum) = (0.0f64, 0.0);
     let mut checked = 0;
     while unix_nanos() < end + 300_000_000 {
         let s = emu.state();
         if s.stamp > t0 + 50_000_000 {
             let expected = sample(plan, s.stamp - (lag * 1e9) as u64).0;
-            for (q, e) in s.positions.iter().zip(&expected) {
-                worst = worst.max((q - e).abs());
-            }
+            let err = s
+                .positions
+                .iter()
+                .zip(&expected)
+                .map(|(q, e)| (q - e).abs())
+                .fold(0.0, f64::max);
+            worst = worst.max(err);
+            sum += err;
             checked += 1;
         }
         std::thread::sleep(Duration::from_millis(7));
     }
     assert!(checked > 100, "only {checked} states checked");
-    assert!(worst < tol, "largest tracking error {worst} rad");
+    let mean = sum / checked as f64;
+    assert!(mean < mean_tol, "mean tracking error {mean} rad");
+    assert!(worst < worst_tol, "largest tracking error {worst} rad");
     let last = emu.state().positions;
     let goal = sample(plan, end).0;
     for (q, g) in last.iter().zip(&goal) {
@@ -109,7 +125,7 @@ fn check_tracking(emu: &EgmEmulator, plan: &Plan, t0: u64, lag: f64, tol: f64) -
             "settled at {last:?}, commanded {goal:?}"
         );
     }
-    worst
+    (mean, worst)
 }
 
 #[test]
@@ -145,10 +161,10 @@ fn a_commanded_ramp_is_followed() {
     let (mut drv, emu) = pair(|_| {}, |_| {});
     drv.connect(Duration::from_secs(5)).unwrap();
     let (plan, t0) = command_ramp(&mut drv);
-    // The servo's 1 ms command delay is the robot's lag; 10 mrad is 20 ms at 0.5 rad/s, for a
-    // loaded test machine's scheduling.
-    let worst = check_tracking(&emu, &plan, t0, 0.001, 0.01);
-    eprintln!("ramp: largest error {worst:.2e} rad");
+    // The servo's 1 ms command delay is the robot's lag. At 0.5 rad/s, 3 mrad is 6 ms: a
+    // sample time a cycle off, or a correction a few cycles stale, fails the mean.
+    let (mean, worst) = check_tracking(&emu, &plan, t0, 0.001, 0.003, 0.02);
+    eprintln!("ramp: mean error {mean:.2e} rad, largest {worst:.2e} rad");
     assert_eq!(drv.health(), Ok(()));
 }
 
@@ -289,8 +305,8 @@ fn loss_and_jitter_still_track() {
     );
     drv.connect(Duration::from_secs(5)).unwrap();
     let (plan, t0) = command_ramp(&mut drv);
-    let worst = check_tracking(&emu, &plan, t0, 0.001, 0.012);
-    eprintln!("loss and jitter: largest error {worst:.2e} rad");
+    let (mean, worst) = check_tracking(&emu, &plan, t0, 0.001, 0.004, 0.02);
+    eprintln!("loss and jitter: mean error {mean:.2e} rad, largest {worst:.2e} rad");
     assert_eq!(drv.health(), Ok(()));
     assert!(emu.corrections() > 0);
 }

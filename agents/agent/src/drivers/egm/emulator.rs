@@ -34,7 +34,8 @@ pub struct EgmEmulatorConfig {
     pub bind: SocketAddr,
     /// The robot's joints at start, rad.
     pub start: Vec<f64>,
-    /// EGM cycle, s (`EGMActJoint \SampleRate`, 4 ms by default).
+    /// EGM cycle, s (`EGMActJoint \SampleRate`, 4 ms by default). The cycles keep to the wall
+    /// clock: one the thread wakes more than a cycle late for is skipped (no message).
     pub cycle: f64,
     /// The servo's dynamics.
     pub servo: SimServoConfig,
@@ -267,6 +268,14 @@ impl Controller {
             if !wait.is_zero() {
                 std::thread::sleep(wait);
             }
+            // Woken more than a cycle late (a loaded machine): the cycles missed are skipped,
+            // as a real-time controller's overrun would, rather than sent in a burst of stale
+            // messages stamped in the past.
+            let due = (self.started.elapsed().as_secs_f64() / cycle) as u64;
+            if due > k + 1 {
+                k = due;
+            }
+            let nominal = k as f64 * cycle;
             self.receive(shared);
             self.step(nominal, k);
             let state = self.servo.read();
