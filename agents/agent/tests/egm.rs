@@ -505,6 +505,28 @@ fn the_session_stops_answering_after_the_hold() {
     assert!(out.is_empty());
 }
 
+#[test]
+fn a_session_stopped_before_any_state_holds_the_first_measured_joints() {
+    let from = SocketAddr::from(([127, 0, 0, 1], 6511));
+    let mut s = EgmSession::new(2);
+    let mut out = Vec::new();
+    let t = 1_000_000_000_000u64;
+    s.stop(t, 1.0);
+    s.handle(
+        &robot_message(1, &[5.0, 6.0]).encode_to_vec(),
+        from,
+        t + 1,
+        &mut out,
+    )
+    .unwrap();
+    let c = EgmSensor::decode(out.as_slice()).unwrap();
+    let held = c.planned.unwrap().joints.unwrap().joints;
+    assert!(
+        (held[0] - 5.0).abs() < 1e-12 && (held[1] - 6.0).abs() < 1e-12,
+        "{held:?}"
+    );
+}
+
 fn joints() -> impl Strategy<Value = Option<EgmJoints>> {
     proptest::option::of(
         proptest::collection::vec(-1e4..1e4f64, 0..8).prop_map(|joints| EgmJoints { joints }),

@@ -317,6 +317,12 @@ impl EgmSession {
         match &self.stopped {
             Some((until, _)) if rx > *until => return,
             Some((_, hold)) => {
+                // Stopped before any command or state: hold the first measured joints.
+                let hold = if hold.is_empty() {
+                    self.initial.as_deref().unwrap_or(&[])
+                } else {
+                    hold
+                };
                 self.q.extend_from_slice(hold);
                 self.qd.resize(self.dof, 0.0);
             }
