@@ -11,6 +11,7 @@ use toml::Spanned;
 
 use crate::MotionError;
 use crate::coupling::Coupling;
+use crate::driver::{DriverFile, DriverSpec};
 use crate::pose::{ORTHONORMAL_WARN, PoseSpec};
 use crate::trajectory::Waypoint;
 
@@ -62,6 +63,7 @@ struct ArmFile {
     coupling: Option<Spanned<CouplingFile>>,
     track: Option<Track>,
     machine: Option<Spanned<String>>,
+    driver: Option<Spanned<DriverFile>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -177,6 +179,8 @@ pub struct Arm {
     pub role: Role,
     /// The machine this arm's agent runs on, if the cell says.
     pub machine: Option<String>,
+    /// What moves the arm (its `driver` table; the simulated servo when absent).
+    pub driver: DriverSpec,
     /// 1-based line of the arm's table in the cell file.
     pub line: usize,
 }
@@ -493,6 +497,16 @@ impl Resolver<'_> {
                 ));
             }
             let machine = a.machine.as_ref().map(|m| m.get_ref().clone());
+            let driver = match &a.driver {
+                Some(d) => d.get_ref().resolve().map_err(|(field, detail)| {
+                    self.err(
+                        Some(d.span().start),
+                        key(&format!("driver.{field}")),
+                        detail,
+                    )
+                })?,
+                None => DriverSpec::default(),
+            };
 
             let role = match (&a.task, &a.follows, &a.coupling) {
                 (Some(task), None, None) => {
@@ -594,6 +608,7 @@ impl Resolver<'_> {
                 acceleration,
                 role,
                 machine,
+                driver,
                 line: self.line(line_offset),
             });
         }

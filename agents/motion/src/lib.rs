@@ -16,6 +16,8 @@
 //!   preflight (reach, position / velocity / acceleration limits, branch flips) and group time
 //!   scaling; [`output`] writes the CSVs, `summary.json` and SVG figures.
 //! - [`calibrate`]: a base pose from points touched by two arms.
+//! - [`driver`]: each arm's `driver` table (simulated servo, ABB EGM, UR RTDE), checked on
+//!   load.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), armada_motion::MotionError> {
@@ -32,6 +34,7 @@ pub mod calibrate;
 pub mod cell;
 mod constraint;
 pub mod coupling;
+pub mod driver;
 pub mod figures;
 pub mod output;
 pub mod plan;
@@ -39,5 +42,6 @@ pub mod pose;
 pub mod trajectory;
 
 pub use cell::{Arm, Cell, LAUNCHER_IDENTITY, Role, Security, Track};
+pub use driver::{DriverSpec, EgmSpec, RtdeSpec, SimSpec};
 pub use error::{LimitKind, MotionError};
 pub use plan::{ArmPlan, ArmSummary, Plan, plan, plan_with};

@@ -370,3 +370,300 @@ fn ids_are_protocol_names_and_the_model_hash_is_the_protocol_hash() {
     assert_eq!(cell.index_of("a"), Some(0));
     assert!(cell.arm("b").is_none());
 }
+
+fn with_driver(name: &str, driver: &str) -> Result<Cell, MotionError> {
+    // The driver table is on line 9 (see `arm`).
+    load(name, &arm("a", &format!("{TASK}\ndriver = {driver}")))
+}
+
+#[test]
+fn driver_tables_parse_with_their_defaults() {
+    use armada_motion::{DriverSpec, EgmSpec, RtdeSpec, SimSpec};
+
+    // No table: the simulated servo with its defaults.
+    let cell = load("no-driver", &arm("a", TASK)).unwrap();
+    assert_eq!(cell.arms[0].driver, DriverSpec::Sim(SimSpec::default()));
+    assert_eq!(
+        SimSpec::default(),
+        SimSpec {
+            bandwidth_hz: 25.0,
+            damping: 1.0,
+            delay: 0.001,
+            noise: 1e-6,
+            seed: 7
+        }
+    );
+
+    let cell = with_driver("sim-empty", r#"{ kind = "sim" }"#).unwrap();
+    assert_eq!(cell.arms[0].driver, DriverSpec::Sim(SimSpec::default()));
+    let cell = with_driver(
+        "sim-full",
+        r#"{ kind = "sim", bandwidth_hz = 40, damping = 0.7, delay = 0.0, noise = 0.0, seed = 99 }"#,
+    )
+    .unwrap();
+    assert_eq!(
+        cell.arms[0].driver,
+        DriverSpec::Sim(SimSpec {
+            bandwidth_hz: 40.0,
+            damping: 0.7,
+            delay: 0.0,
+            noise: 0.0,
+            seed: 99
+        })
+    );
+
+    let cell = with_driver("egm", r#"{ kind = "egm", listen = "0.0.0.0:6511" }"#).unwrap();
+    assert_eq!(
+        cell.arms[0].driver,
+        DriverSpec::Egm(EgmSpec {
+            listen: "0.0.0.0:6511".parse().unwrap(),
+            timeout: None
+        })
+    );
+    let cell = with_driver(
+        "egm-timeout",
+        r#"{ kind = "egm", listen = "[::1]:6512", timeout = 0.05 }"#,
+    )
+    .unwrap();
+    let DriverSpec::Egm(egm) = &cell.arms[0].driver else {
+        panic!("{:?}", cell.arms[0].driver)
+    };
+    assert_eq!(egm.timeout, Some(0.05));
+    assert_eq!(egm.listen.port(), 6512);
+
+    let cell = with_driver("rtde", r#"{ kind = "rtde", host = "192.168.0.10" }"#).unwrap();
+    assert_eq!(
+        cell.arms[0].driver,
+        DriverSpec::Rtde(RtdeSpec {
+            host: "192.168.0.10".into(),
+            rtde_port: 30004,
+            script_port: 30002,
+            lookahead: 0.1,
+            gain: 300.0,
+            frequency: 500.0
+        })
+    );
+    let cell = with_driver(
+        "rtde-full",
+        r#"{ kind = "rtde", host = "ur5e-left.lab", rtde_port = 40004, script_port = 40002, lookahead = 0.03, gain = 2000, frequency = 125 }"#,
+    )
+    .unwrap();
+    assert_eq!(
+        cell.arms[0].driver,
+        DriverSpec::Rtde(RtdeSpec {
+            host: "ur5e-left.lab".into(),
+            rtde_port: 40004,
+            script_port: 40002,
+            lookahead: 0.03,
+            gain: 2000.0,
+            frequency: 125.0
+        })
+    );
+}
+
+#[test]
+fn driver_unknown_keys_and_kinds_are_syntax_errors_with_their_line() {
+    for (name, driver, word) in [
+        (
+            "drv-key",
+            r#"{ kind = "sim", bandwith_hz = 25.0 }"#,
+            "bandwith_hz",
+        ),
+        (
+            "drv-egm-key",
+            r#"{ kind = "egm", listen = "0.0.0.0:6511", port = 1 }"#,
+            "port",
+        ),
+        (
+            "drv-rtde-key",
+            r#"{ kind = "rtde", host = "h", speed = 1 }"#,
+            "speed",
+        ),
+        ("drv-kind", r#"{ kind = "kuka" }"#, "kuka"),
+        ("drv-no-kind", r#"{ bandwidth_hz = 25.0 }"#, "kind"),
+        ("drv-no-listen", r#"{ kind = "egm" }"#, "listen"),
+        ("drv-no-host", r#"{ kind = "rtde" }"#, "host"),
+        ("drv-type", r#"{ kind = "sim", seed = -1 }"#, ""),
+        (
+            "drv-port-type",
+            r#"{ kind = "rtde", host = "h", rtde_port = 70000 }"#,
+            "",
+        ),
+    ] {
+        match with_driver(name, driver) {
+            Err(e @ MotionError::CellSyntax { line: 9, .. }) => {
+                let text = e.to_string();
+                assert!(text.contains(&format!("{name}.toml:9")), "{text}");
+                assert!(text.contains(word), "{name}: {text}");
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn driver_values_are_checked_with_file_line_and_key() {
+    for (name, driver, field, word) in [
+        (
+            "bw-zero",
+            r#"{ kind = "sim", bandwidth_hz = 0.0 }"#,
+            "bandwidth_hz",
+            "positive",
+        ),
+        (
+            "bw-nan",
+            r#"{ kind = "sim", bandwidth_hz = nan }"#,
+            "bandwidth_hz",
+            "NaN",
+        ),
+        (
+            "damp-neg",
+            r#"{ kind = "sim", damping = -1.0 }"#,
+            "damping",
+            "positive",
+        ),
+        (
+            "delay-neg",
+            r#"{ kind = "sim", delay = -0.001 }"#,
+            "delay",
+            "≥ 0",
+        ),
+        (
+            "noise-inf",
+            r#"{ kind = "sim", noise = inf }"#,
+            "noise",
+            "finite",
+        ),
+        (
+            "listen-bad",
+            r#"{ kind = "egm", listen = "robot:6511" }"#,
+            "listen",
+            "socket address",
+        ),
+        (
+            "listen-noport",
+            r#"{ kind = "egm", listen = "0.0.0.0" }"#,
+            "listen",
+            "socket address",
+        ),
+        (
+            "listen-zero",
+            r#"{ kind = "egm", listen = "0.0.0.0:0" }"#,
+            "listen",
+            "not 0",
+        ),
+        (
+            "timeout-zero",
+            r#"{ kind = "egm", listen = "0.0.0.0:6511", timeout = 0.0 }"#,
+            "timeout",
+            "positive",
+        ),
+        (
+            "host-empty",
+            r#"{ kind = "rtde", host = "" }"#,
+            "host",
+            "1–253",
+        ),
+        (
+            "host-bad",
+            r#"{ kind = "rtde", host = "ur 5" }"#,
+            "host",
+            "letters",
+        ),
+        (
+            "host-dash",
+            r#"{ kind = "rtde", host = "-ur.lab" }"#,
+            "host",
+            "`-`",
+        ),
+        (
+            "look-low",
+            r#"{ kind = "rtde", host = "h", lookahead = 0.01 }"#,
+            "lookahead",
+            "[0.03, 0.2]",
+        ),
+        (
+            "look-high",
+            r#"{ kind = "rtde", host = "h", lookahead = 0.25 }"#,
+            "lookahead",
+            "[0.03, 0.2]",
+        ),
+        (
+            "gain-low",
+            r#"{ kind = "rtde", host = "h", gain = 50 }"#,
+            "gain",
+            "[100, 2000]",
+        ),
+        (
+            "gain-high",
+            r#"{ kind = "rtde", host = "h", gain = 2500 }"#,
+            "gain",
+            "[100, 2000]",
+        ),
+        (
+            "freq-high",
+            r#"{ kind = "rtde", host = "h", frequency = 1000 }"#,
+            "frequency",
+            "500",
+        ),
+        (
+            "freq-zero",
+            r#"{ kind = "rtde", host = "h", frequency = 0 }"#,
+            "frequency",
+            "positive",
+        ),
+        (
+            "rtde-port0",
+            r#"{ kind = "rtde", host = "h", rtde_port = 0 }"#,
+            "rtde_port",
+            "port 0",
+        ),
+        (
+            "script-port0",
+            r#"{ kind = "rtde", host = "h", script_port = 0 }"#,
+            "script_port",
+            "port 0",
+        ),
+    ] {
+        match with_driver(name, driver) {
+            Err(e @ MotionError::CellInvalid { .. }) => {
+                let text = e.to_string();
+                let MotionError::CellInvalid {
+                    line,
+                    key,
+                    detail,
+                    file,
+                } = e
+                else {
+                    unreachable!()
+                };
+                assert!(file.ends_with(format!("{name}.toml")), "{text}");
+                assert_eq!(line, Some(9), "{name}: {text}");
+                assert_eq!(key, format!("arm \"a\".driver.{field}"), "{name}");
+                assert!(detail.contains(word), "{name}: {detail}");
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn every_shipped_cell_still_loads_with_a_driver() {
+    let root = root();
+    let mut n = 0;
+    for dir in ["launch/cells", "tests/cells"] {
+        for entry in std::fs::read_dir(root.join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let cell = Cell::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert!(
+                    cell.arms
+                        .iter()
+                        .all(|a| matches!(a.driver, armada_motion::DriverSpec::Sim(_)))
+                );
+                n += 1;
+            }
+        }
+    }
+    assert!(n >= 8, "{n}");
+}
