@@ -22,10 +22,11 @@ use zenoh::Wait;
 
 use crate::control::{self, Exit, LoopSettings, Role};
 use crate::ctx::{Ctx, Stats};
-use crate::drivers::{ArmDriver, SimServo, SimServoConfig};
+use crate::drivers::{self, ArmDriver, SimServo, SimServoConfig};
 use crate::error::{AgentError, zenoh_err};
 use crate::events::Inbox;
 use crate::faults::{Fault, GroupState};
+use crate::homing::Homing;
 use crate::report::RunReport;
 use crate::role::follower::Follower;
 use crate::role::master::Master;
@@ -44,8 +45,6 @@ pub struct AgentConfig {
     /// Zenoh options. Their `security` is filled in from the cell (this arm's identity) when it
     /// is `None` and the cell's security is on.
     pub zenoh: ZenohOptions,
-    /// The simulated servo's settings.
-    pub servo: SimServoConfig,
     /// How long the master waits for every arm to be ready, and a slave for the start.
     pub start_timeout: Duration,
     /// How long an agent stays up after finishing or faulting without being told to shut down.
@@ -74,7 +73,6 @@ impl AgentConfig {
             cell: cell.into(),
             arm: arm.into(),
             zenoh: ZenohOptions::default(),
-            servo: SimServoConfig::default(),
             start_timeout: Duration::from_secs(30),
             linger: Duration::from_secs(30),
             until: None,
@@ -196,7 +194,16 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         }
     };
     let home = cell.arms[me].home.clone();
-    let driver: Box<dyn ArmDriver> = Box::new(SimServo::new(&home, cfg.servo.clone()));
+    // The arm's driver from its cell `driver` table; one that cannot open (a port in use, a
+    // kind not built) leaves the simulated servo standing in, with the fault reported.
+    let (driver, driver_fault): (Box<dyn ArmDriver>, Option<Fault>) =
+        match drivers::open(&cell.arms[me].driver, &home) {
+            Ok(d) => (d, None),
+            Err(e) => (
+                Box::new(SimServo::new(&home, SimServoConfig::default())),
+                Some(Fault::new(FaultCode::Driver, e.to_string())),
+            ),
+        };
     let period = cell.period;
     let timing = cfg.timing.as_ref().map(|p| {
         let seconds = plan.times.last().copied().unwrap_or(0.0) + plan.approach + 10.0;
@@ -237,6 +244,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         last_status: None,
         last_status_sent: Instant::now(),
         jac: nalgebra::Matrix6xX::zeros(dof),
+        homing: None,
         cell,
     };
     ctx.out.calibration(&calibration);
@@ -246,8 +254,25 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         .wait()
         .map_err(zenoh_err("declaring the liveliness token"))?;
     // The arm's first state: the agent is not ready before it.
-    if let Err(e) = ctx.driver.connect(cfg.start_timeout) {
-        ctx.raise(FaultCode::Driver, e.to_string());
+    if let Some(f) = driver_fault {
+        ctx.raise_fault(f);
+    } else {
+        match ctx.driver.connect(cfg.start_timeout) {
+            Ok(state) => {
+                let home = ctx.arm().home.clone();
+                match Homing::plan(ctx.arm().chain(), &state.positions, &home) {
+                    Ok(Some(h)) => {
+                        tracing::info!(seconds = h.duration, "approaching home first");
+                        ctx.prev_q.clone_from(&state.positions);
+                        ctx.prev_prev_q.clone_from(&state.positions);
+                        ctx.homing = Some(h);
+                    }
+                    Ok(None) => {}
+                    Err(e) => ctx.raise(FaultCode::JointLimit, e.to_string()),
+                }
+            }
+            Err(e) => ctx.raise(FaultCode::Driver, e.to_string()),
+        }
     }
     if let Some(f) = preflight_fault {
         ctx.raise_fault(f);

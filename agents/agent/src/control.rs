@@ -216,7 +216,19 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
     let (q, solved) = match (ctx.start_at, &mut *role) {
         (Some(s), Role::Master(m)) if w >= s => m.tick(ctx, w, s),
         (Some(s), Role::Follower(f)) if w >= s => f.tick(ctx, w),
-        _ => (ctx.prev_q.clone(), false),
+        _ => match ctx.homing.as_mut() {
+            // Before the start, an arm found away from home approaches it.
+            Some(h) if ctx.group.fault().is_none() => {
+                let (q, done) = h.at(w);
+                if done {
+                    ctx.homing = None;
+                    tracing::info!("at home");
+                    ctx.publish_status(true);
+                }
+                (q, false)
+            }
+            _ => (ctx.prev_q.clone(), false),
+        },
     };
     role.brake_pending(ctx);
     ctx.apply(&q, w, solved);

@@ -127,6 +127,8 @@ pub(crate) struct Ctx {
     pub last_status_sent: Instant,
     /// Jacobian storage for the measured twist, reused every period.
     pub jac: nalgebra::Matrix6xX<f64>,
+    /// The approach to `home` of an arm found elsewhere at start-up, while it lasts.
+    pub homing: Option<crate::homing::Homing>,
 }
 
 impl Ctx {
@@ -140,9 +142,9 @@ impl Ctx {
         self.plan.times.last().copied().unwrap_or(0.0)
     }
 
-    /// Whether preflight passed (so the arm can start).
+    /// Whether the arm can start: preflight passed and it stands at its home.
     pub fn ready(&self) -> bool {
-        !self.plan.arms.is_empty()
+        !self.plan.arms.is_empty() && self.homing.is_none()
     }
 
     /// Joints of this arm's offline plan at phase `t` (linear between samples).

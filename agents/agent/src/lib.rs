@@ -42,6 +42,7 @@ pub mod drivers;
 mod error;
 mod events;
 mod faults;
+mod homing;
 mod monitor;
 mod report;
 mod role;

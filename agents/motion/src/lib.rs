@@ -17,6 +17,8 @@
 //!   scaling; [`output`] writes the CSVs and `summary.json` (the SVG figures are drawn by
 //!   `armada-figures`, outside this crate).
 //! - [`calibrate`]: a base pose from points touched by two arms.
+//! - [`driver`]: each arm's `driver` table (simulated servo, ABB EGM, UR RTDE), checked on
+//!   load.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), armada_motion::MotionError> {
@@ -33,11 +35,13 @@ pub mod calibrate;
 pub mod cell;
 mod constraint;
 pub mod coupling;
+pub mod driver;
 pub mod output;
 pub mod plan;
 pub mod pose;
 pub mod trajectory;
 
 pub use cell::{Arm, Cell, LAUNCHER_IDENTITY, Role, Security, Track};
+pub use driver::{DriverSpec, EgmSpec, RtdeSpec, SimSpec};
 pub use error::{LimitKind, MotionError};
 pub use plan::{ArmPlan, ArmSummary, Plan, plan, plan_with};

@@ -68,6 +68,14 @@ pub enum DriverError {
         /// The controller's reason, as it reported it.
         reason: String,
     },
+    /// The cell asks for a driver this build cannot drive yet.
+    #[error("driver kind `{kind}` is not available in this build ({detail})")]
+    Unsupported {
+        /// The cell's `driver.kind`.
+        kind: &'static str,
+        /// What to use instead.
+        detail: &'static str,
+    },
     /// The link to the controller failed (a socket error).
     #[error("link to the controller: {what}: {detail}")]
     Link {
@@ -112,4 +120,36 @@ pub trait ArmDriver: Send {
     /// An external displacement of the joints (a push, a jog) on top of what is commanded; the
     /// simulated driver adds it to its physical position. Real arms ignore it.
     fn set_external_offset(&mut self, _offset: &[f64]) {}
+}
+
+/// Opens the driver an arm's cell `driver` table asks for, at rest at `home` (the simulated
+/// servo) or bound to its controller (EGM: the agent listens for the controller's messages).
+pub fn open(
+    spec: &armada_motion::driver::DriverSpec,
+    home: &[f64],
+) -> Result<Box<dyn ArmDriver>, DriverError> {
+    use armada_motion::driver::DriverSpec;
+    match spec {
+        DriverSpec::Sim(s) => Ok(Box::new(SimServo::new(
+            home,
+            SimServoConfig {
+                bandwidth_hz: s.bandwidth_hz,
+                damping: s.damping,
+                delay: s.delay,
+                noise: s.noise,
+                seed: s.seed,
+            },
+        ))),
+        DriverSpec::Egm(e) => {
+            let mut cfg = egm::EgmConfig::new(e.listen, home.len());
+            if let Some(t) = e.timeout {
+                cfg.timeout = t;
+            }
+            Ok(Box::new(egm::EgmDriver::bind(cfg)?))
+        }
+        DriverSpec::Rtde(_) => Err(DriverError::Unsupported {
+            kind: "rtde",
+            detail: "the UR RTDE driver is not wired yet; use kind = \"sim\" or \"egm\"",
+        }),
+    }
 }
