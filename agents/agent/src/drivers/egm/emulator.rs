@@ -50,7 +50,8 @@ pub struct EgmEmulatorConfig {
     /// Motors go off at this time after start, s: the servo stops where it is, RAPID and EGM
     /// stop, and the messages say so.
     pub motors_off_at: Option<f64>,
-    /// No correction for this long ends the EGM motion (`EGMSetupUC \CommTimeout`), s.
+    /// No correction for this long ends the EGM motion (`EGMSetupUC \CommTimeout`), s,
+    /// counted from the first correction.
     pub comm_timeout: f64,
     /// The emulator stops by itself after this long, s (a forgotten emulator ends).
     pub max_duration: f64,
@@ -222,7 +223,9 @@ struct Controller {
     target: Vec<f64>,
     /// Received corrections waiting for `extra_delay`: (due, joints rad).
     pending: VecDeque<(Instant, Vec<f64>)>,
-    last_correction_at: Instant,
+    /// The newest correction's arrival; `None` until the sensor first answers (the timeout
+    /// runs once EGM guides the robot).
+    last_correction_at: Option<Instant>,
     motors: MotorStateType,
     rapid: RapidCtrlExecStateType,
     mci: MciStateType,
@@ -237,7 +240,7 @@ impl Controller {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             target: cfg.start.clone(),
             pending: VecDeque::new(),
-            last_correction_at: started,
+            last_correction_at: None,
             motors: MotorStateType::On,
             rapid: RapidCtrlExecStateType::Running,
             mci: MciStateType::Running,
@@ -324,7 +327,7 @@ impl Controller {
                         .unwrap_or_default();
                     let due = now + Duration::from_secs_f64(self.cfg.extra_delay.max(0.0));
                     self.pending.push_back((due, joints));
-                    self.last_correction_at = now;
+                    self.last_correction_at = Some(now);
                     o.corrections += 1;
                     o.last_correction = Some(sensor);
                 }
@@ -346,7 +349,10 @@ impl Controller {
             self.rapid = RapidCtrlExecStateType::Stopped;
             self.mci = MciStateType::Stopped;
             self.servo.stop();
-        } else if running && self.last_correction_at.elapsed().as_secs_f64() > self.cfg.comm_timeout
+        } else if running
+            && self
+                .last_correction_at
+                .is_some_and(|t| t.elapsed().as_secs_f64() > self.cfg.comm_timeout)
         {
             // The RAPID program's EGM motion ends with a communication timeout; the robot
             // stays where it is.
