@@ -1,13 +1,15 @@
 //! Helpers for armada's multi-process end-to-end tests.
 //!
 //! The tests in `tests/tests/` run the real `armada` binary as separate processes, the way a user
-//! does, and read what it prints or writes. This library finds that binary and runs it with a
-//! bounded wall-clock time so that a hung process can never hang CI.
+//! does, and read what it prints or writes. This library finds that binary and runs it through
+//! [`armada_supervisor::AgentProcess`] with a bounded wall-clock time so that a hung process can
+//! never hang CI, and a test never leaves a process behind.
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitStatus, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, ExitStatus};
+use std::time::Duration;
+
+use armada_supervisor::{AgentProcess, Options, SupervisorError};
 
 pub mod netns;
 
@@ -76,8 +78,8 @@ pub fn armada_bin() -> PathBuf {
 
 /// Runs `armada ARGS...` from the workspace root, killing it after `timeout`.
 ///
-/// Standard input is closed. Output is read after the process ends, so keep it small (the
-/// commands tested here print at most a few kilobytes; larger results go to files).
+/// Standard input is closed. Output is read while the process runs; stdout and stderr are kept
+/// whole up to 16 MiB each (the newest lines past that).
 pub fn run_armada(args: &[&str], timeout: Duration) -> std::io::Result<Output> {
     let mut cmd = Command::new(armada_bin());
     cmd.args(args);
@@ -92,51 +94,35 @@ pub fn run_armada_in(ns: &str, args: &[&str], timeout: Duration) -> std::io::Res
     run_bounded(cmd, timeout)
 }
 
+/// Bytes of each pipe [`run_bounded`] keeps.
+const KEEP: usize = 16 << 20;
+
 fn run_bounded(mut cmd: Command, timeout: Duration) -> std::io::Result<Output> {
-    let mut child = cmd
-        .current_dir(workspace_root())
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()?;
-    let start = Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait()? {
-            break Some(status);
-        }
-        if start.elapsed() > timeout {
-            child.kill()?;
-            child.wait()?;
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(5));
+    cmd.current_dir(workspace_root());
+    let name = cmd.get_program().to_string_lossy().into_owned();
+    let options = Options::default().stdout_cap(KEEP).stderr_cap(KEEP);
+    let mut child = AgentProcess::spawn_with(name, cmd, &options).map_err(std::io::Error::other)?;
+    let status = match child.wait_deadline(timeout) {
+        Ok(status) => Some(status),
+        Err(SupervisorError::Timeout { .. }) => None,
+        Err(e) => return Err(std::io::Error::other(e)),
     };
-    let mut stdout = Vec::new();
-    let mut stderr = Vec::new();
-    if let Some(mut out) = child.stdout.take() {
-        out.read_to_end(&mut stdout)?;
-    }
-    if let Some(mut err) = child.stderr.take() {
-        err.read_to_end(&mut stderr)?;
-    }
     Ok(Output {
         status,
-        stdout: String::from_utf8_lossy(&stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&stderr).into_owned(),
+        stdout: child.stdout(),
+        stderr: child.stderr(),
     })
 }
 
 /// An `armada` child process that is killed when dropped (tests never leave processes behind).
 #[derive(Debug)]
 pub struct Process {
-    /// The child.
-    pub child: std::process::Child,
-    /// A name for messages.
-    pub name: String,
+    process: AgentProcess,
 }
 
 impl Process {
-    /// Starts `armada ARGS...` from the workspace root; stdout is piped, stderr inherited.
+    /// Starts `armada ARGS...` from the workspace root; stdout is kept, stderr is forwarded to
+    /// the test's stderr with the name as a prefix.
     pub fn spawn(name: &str, args: &[&str]) -> std::io::Result<Process> {
         let mut cmd = Command::new(armada_bin());
         cmd.args(args);
@@ -157,16 +143,21 @@ impl Process {
             // Faults are the point of many tests: keep their logs to errors.
             cmd.env("ARMADA_LOG", "error");
         }
-        let child = cmd
-            .current_dir(workspace_root())
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()?;
-        Ok(Process {
-            child,
-            name: name.to_string(),
-        })
+        cmd.current_dir(workspace_root());
+        let options = Options::default().tee_stderr(format!("[{name}] "));
+        let process =
+            AgentProcess::spawn_with(name, cmd, &options).map_err(std::io::Error::other)?;
+        Ok(Process { process })
+    }
+
+    /// The name it was started with.
+    pub fn name(&self) -> &str {
+        self.process.name()
+    }
+
+    /// The supervised process (its pid, the lines printed so far, its run report).
+    pub fn process(&self) -> &AgentProcess {
+        &self.process
     }
 
     /// Starts `armada agent` for `arm` of `cell`, connected to `endpoint`, plus `extra` flags.
@@ -195,40 +186,21 @@ impl Process {
 
     /// Kills it with SIGKILL (no chance to clean up, like a crash).
     pub fn kill(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        let _ = self.process.kill();
     }
 
     /// Waits for it to exit, at most `timeout`; kills it past that. Returns the exit code and
     /// what it printed on stdout.
     pub fn finish(mut self, timeout: Duration) -> (Option<i32>, String) {
-        let start = Instant::now();
-        let code = loop {
-            match self.child.try_wait() {
-                Ok(Some(s)) => break s.code(),
-                Ok(None) if start.elapsed() < timeout => {
-                    std::thread::sleep(Duration::from_millis(10))
-                }
-                _ => {
-                    self.kill();
-                    break None;
-                }
+        let code = match self.process.wait_deadline(timeout) {
+            Ok(s) => s.code(),
+            Err(_) => {
+                // Killed at the deadline, or it could not be waited for: make sure it is gone.
+                self.kill();
+                None
             }
         };
-        let mut out = String::new();
-        if let Some(mut o) = self.child.stdout.take() {
-            let _ = o.read_to_string(&mut out);
-        }
-        (code, out)
-    }
-}
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
+        (code, self.process.stdout())
     }
 }
 

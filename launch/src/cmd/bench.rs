@@ -21,16 +21,16 @@
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command as Process, Stdio};
+use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use armada_agent::{Samples, Summary, free_loopback_endpoint, timing};
+use armada_agent::{Outcome, RunReport, Samples, Summary, free_loopback_endpoint, timing};
 use armada_motion::plan::Setup;
 use armada_motion::pose::relative_error;
 use armada_motion::{Cell, Role};
+use armada_supervisor::{Options, Supervisor, SupervisorError};
 use nalgebra::Isometry3;
 
 use crate::cli::{BenchArgs, BenchCommand, LatencyArgs};
@@ -106,10 +106,9 @@ fn cell_text(slaves: usize, rate: f64, seconds: f64, preview: u32, deadline: u32
     t
 }
 
-/// One agent process of the bench.
+/// Resident-memory samples of one agent process of the bench, KiB.
 struct Agent {
     arm: String,
-    child: Child,
     rss_kib: Vec<u64>,
 }
 
@@ -194,6 +193,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
 
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
     let endpoint = free_loopback_endpoint()?;
+    let mut group = Supervisor::new();
     let mut agents: Vec<Agent> = Vec::new();
     if let Some(p) = a.rt_priority
         && !(1..=99).contains(&p)
@@ -216,10 +216,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
             .args(["--until", &a.seconds.to_string()])
             .args(["--linger", "1", "--start-timeout", "60"])
             .arg("--timing")
-            .arg(out.join(format!("{}.timing.csv", arm.id)))
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit());
+            .arg(out.join(format!("{}.timing.csv", arm.id)));
         if i == 0 {
             cmd.args(["--listen", &endpoint]);
         } else {
@@ -231,12 +228,15 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
         if let Some(z) = &a.zenoh_config {
             cmd.arg("--zenoh-config").arg(z);
         }
-        let child = cmd
-            .spawn()
+        group
+            .spawn(
+                &arm.id,
+                cmd,
+                &Options::default().tee_stderr(format!("[{}] ", arm.id)),
+            )
             .with_context(|| format!("starting the agent of {}", arm.id))?;
         agents.push(Agent {
             arm: arm.id.clone(),
-            child,
             rss_kib: Vec::new(),
         });
         if i == 0 {
@@ -262,26 +262,18 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
     let mut last_sample = Instant::now();
     let started = Instant::now();
     loop {
-        let mut running = 0;
-        for ag in &mut agents {
-            if matches!(ag.child.try_wait(), Ok(None)) {
-                running += 1;
-            }
-        }
-        if running == 0 {
+        if group.running()? == 0 {
             break;
         }
         if Instant::now() > deadline {
-            for ag in &mut agents {
-                let _ = ag.child.kill();
-            }
+            group.kill_all()?;
             anyhow::bail!("bench: agents still running {} s after the end; killed", 90);
         }
         if last_sample.elapsed() >= Duration::from_secs(1) {
             last_sample = Instant::now();
             if started.elapsed() >= Duration::from_secs(2) {
-                for ag in &mut agents {
-                    if let Some(r) = rss_kib(ag.child.id()) {
+                for (ag, p) in agents.iter_mut().zip(&group) {
+                    if let Some(r) = rss_kib(p.pid()) {
                         ag.rss_kib.push(r);
                     }
                 }
@@ -291,22 +283,24 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
     }
 
     // Run reports (one JSON line on each agent's stdout).
-    let mut reports: HashMap<String, serde_json::Value> = HashMap::new();
-    for ag in &mut agents {
-        let mut s = String::new();
-        if let Some(mut o) = ag.child.stdout.take() {
-            let _ = o.read_to_string(&mut s);
-        }
-        let v: serde_json::Value = s
-            .lines()
-            .rev()
-            .find_map(|l| serde_json::from_str(l).ok())
-            .unwrap_or(serde_json::Value::Null);
-        // Each agent's own report next to its timing records (per-agent figures).
-        let path = out.join(format!("{}.report.json", ag.arm));
-        std::fs::write(&path, serde_json::to_string_pretty(&v)?)
+    let mut reports: HashMap<String, RunReport> = HashMap::new();
+    for p in &group {
+        let report = match p.report() {
+            Ok(r) => Some(r),
+            Err(SupervisorError::NoReport { .. }) => None,
+            Err(e) => {
+                eprintln!("bench: {e}");
+                None
+            }
+        };
+        // Each agent's own report next to its timing records (per-agent figures; `null` for
+        // an agent that printed none).
+        let path = out.join(format!("{}.report.json", p.name()));
+        std::fs::write(&path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("writing {}", path.display()))?;
-        reports.insert(ag.arm.clone(), v);
+        if let Some(r) = report {
+            reports.insert(p.name().to_string(), r);
+        }
     }
     let figures = analyse(a, &cell, &plan, &out, &agents, &reports)?;
     let json = serde_json::to_string_pretty(&figures)?;
@@ -327,8 +321,13 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn summary_field(v: &serde_json::Value, field: &str) -> Option<Summary> {
-    serde_json::from_value(v.get(field)?.clone()).ok()
+/// The `outcome` tag of a run report.
+fn outcome_name(o: &Outcome) -> &'static str {
+    match o {
+        Outcome::Finished => "finished",
+        Outcome::Shutdown => "shutdown",
+        Outcome::Faulted { .. } => "faulted",
+    }
 }
 
 fn worst(a: Option<Summary>, b: Option<Summary>) -> Option<Summary> {
@@ -345,7 +344,7 @@ fn analyse(
     plan: &armada_motion::Plan,
     out: &Path,
     agents: &[Agent],
-    reports: &HashMap<String, serde_json::Value>,
+    reports: &HashMap<String, RunReport>,
 ) -> anyhow::Result<Figures> {
     let setup = Setup::new(cell)?;
     let master = &cell.arms[0];
@@ -365,20 +364,15 @@ fn analyse(
     let mut missed = 0;
     let mut outcomes = Vec::new();
     for (i, arm) in cell.arms.iter().enumerate() {
-        let report = reports.get(&arm.id).cloned().unwrap_or_default();
-        missed += report
-            .get("missed_periods")
-            .and_then(serde_json::Value::as_u64)
-            .unwrap_or(0);
-        let solve = summary_field(&report, "solve_us");
+        let report = reports.get(&arm.id);
+        missed += report.map_or(0, |r| r.missed_periods);
+        let solve = report.and_then(|r| r.solve_us);
         solve_worst = worst(solve_worst, solve);
-        compute_worst = worst(compute_worst, summary_field(&report, "compute_us"));
+        compute_worst = worst(compute_worst, report.and_then(|r| r.compute_us));
         outcomes.push((
             arm.id.clone(),
             report
-                .get("outcome")
-                .and_then(serde_json::Value::as_str)
-                .unwrap_or("no report")
+                .map_or("no report", |r| outcome_name(&r.outcome))
                 .to_string(),
         ));
         let (Role::Slave { leader, .. }, Some(rel)) = (&arm.role, setup.relative[i]) else {

@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command as Process, Stdio};
+use std::process::Command as Process;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -12,6 +12,7 @@ use anyhow::Context as _;
 use armada_agent::{Monitor, SessionSecurity, ZenohOptions};
 use armada_motion::{Cell, plan_with};
 use armada_protocol::{ArmState, Command, PoseSource};
+use armada_supervisor::{Options, Supervisor, SupervisorError};
 
 use super::agent::zenoh_options;
 use crate::cli::{LaunchArgs, ReportArgs};
@@ -56,34 +57,6 @@ fn load_hosts(path: &Path) -> anyhow::Result<BTreeMap<String, Machine>> {
     let hosts: HostsFile =
         toml::from_str(&text).map_err(|e| input(format!("{}: {e}", path.display())))?;
     Ok(hosts.machine)
-}
-
-struct Agent {
-    arm: String,
-    child: Child,
-    exit: Option<std::process::ExitStatus>,
-}
-
-fn reap(agents: &mut [Agent]) {
-    for a in agents.iter_mut() {
-        if a.exit.is_none()
-            && let Ok(Some(s)) = a.child.try_wait()
-        {
-            a.exit = Some(s);
-        }
-    }
-}
-
-fn wait_all(agents: &mut [Agent], timeout: Duration) {
-    let start = Instant::now();
-    while agents.iter().any(|a| a.exit.is_none()) && start.elapsed() < timeout {
-        reap(agents);
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    for a in agents.iter_mut().filter(|a| a.exit.is_none()) {
-        let _ = a.child.kill();
-        a.exit = a.child.wait().ok();
-    }
 }
 
 fn ctrl_c_flag() -> Arc<AtomicBool> {
@@ -185,25 +158,19 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
 
     // One process per arm.
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
-    let mut agents = Vec::new();
+    let mut agents = Supervisor::new();
     for arm in &arms {
         let mut cmd = Process::new(&exe);
-        cmd.arg("agent")
-            .arg("--cell")
-            .arg(&cell_path)
-            .args([
-                "--arm",
-                arm,
-                "--connect",
-                &hub,
-                "--linger",
-                "10",
-                "--start-timeout",
-                "60",
-            ])
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit());
+        cmd.arg("agent").arg("--cell").arg(&cell_path).args([
+            "--arm",
+            arm,
+            "--connect",
+            &hub,
+            "--linger",
+            "10",
+            "--start-timeout",
+            "60",
+        ]);
         if let Some(l) = &agent_listen {
             cmd.args(["--listen", l]);
         }
@@ -221,14 +188,14 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         if std::env::var_os("ARMADA_LOG").is_none() {
             cmd.env("ARMADA_LOG", "error");
         }
-        let child = cmd
-            .spawn()
+        // Each agent's log lines reach the terminal as they come, marked with the arm.
+        agents
+            .spawn(
+                arm,
+                cmd,
+                &Options::default().tee_stderr(format!("[{arm}] ")),
+            )
             .with_context(|| format!("cannot start the agent of arm {arm}"))?;
-        agents.push(Agent {
-            arm: arm.clone(),
-            child,
-            exit: None,
-        });
     }
 
     let setup = armada_motion::plan::Setup::new(&cell)?;
@@ -239,10 +206,8 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     let deadline = Instant::now() + Duration::from_secs_f64(duration * 3.0 + 90.0);
     let failure: Option<String> = loop {
         std::thread::sleep(Duration::from_millis(50));
-        reap(&mut agents);
-        if let Some(a) = agents.iter().find(|a| a.exit.is_some_and(|s| !s.success())) {
-            let status = a.exit.map(|s| s.to_string()).unwrap_or_default();
-            break Some(format!("arm {} exited ({status})", a.arm));
+        if let Some((arm, status)) = agents.first_failure()? {
+            break Some(format!("arm {arm} exited ({status})"));
         }
         if let Some(e) = monitor.with_log(|l| latest_error_mm(l, &cell, &setup, plan.time_scale)) {
             worst_mm = worst_mm.max(e);
@@ -303,17 +268,17 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         });
     }
     monitor.send(Command::Shutdown)?;
-    wait_all(&mut agents, Duration::from_secs(15));
+    // Past the deadline the stragglers are killed; their reports are missing from the record.
+    agents.wait_all(Duration::from_secs(15))?;
     let mut reports = BTreeMap::new();
-    for a in agents.iter_mut() {
-        let mut out = String::new();
-        if let Some(mut o) = a.child.stdout.take() {
-            let _ = std::io::Read::read_to_string(&mut o, &mut out);
-        }
-        if let Some(line) = out.lines().rev().find(|l| l.starts_with('{'))
-            && let Ok(v) = serde_json::from_str::<serde_json::Value>(line)
-        {
-            reports.insert(a.arm.clone(), v);
+    for a in &agents {
+        match a.report() {
+            Ok(r) => {
+                reports.insert(a.name().to_string(), serde_json::to_value(&r)?);
+            }
+            // An arm that crashed or was killed has none.
+            Err(SupervisorError::NoReport { .. }) => {}
+            Err(e) => eprintln!("armada launch: {e}"),
         }
     }
 
