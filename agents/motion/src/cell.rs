@@ -9,6 +9,13 @@ use nalgebra::Isometry3;
 use serde::Deserialize;
 use toml::Spanned;
 
+mod follows;
+mod security;
+
+use follows::CouplingFile;
+use security::SecurityFile;
+pub use security::{LAUNCHER_IDENTITY, Security};
+
 use crate::MotionError;
 use crate::coupling::Coupling;
 use crate::driver::{DriverFile, DriverSpec};
@@ -42,13 +49,6 @@ struct CellFile {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct SecurityFile {
-    tls: Spanned<bool>,
-    certs: Option<Spanned<String>>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
 struct ArmFile {
     id: Spanned<String>,
     urdf: Spanned<String>,
@@ -73,19 +73,6 @@ struct WaypointFile {
     duration: f64,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-enum CouplingFile {
-    Rigid {
-        offset: Option<PoseSpec>,
-    },
-    Circle {
-        center: PoseSpec,
-        radius: f64,
-        turns: f64,
-    },
-}
-
 /// Which of its leader's pose streams a slave follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -95,46 +82,6 @@ pub enum Track {
     Planned,
     /// The leader's measured pose: follows disturbances of the leader.
     Measured,
-}
-
-/// The identity (certificate common name) of the operator-side processes of a secured cell:
-/// the launcher's hub, `armada disturb`, a test's monitor. It starts with `_`, so it can never
-/// be an arm id.
-pub const LAUNCHER_IDENTITY: &str = "_launcher";
-
-/// The cell's `[security]` section: whether its sessions use mutually authenticated TLS with
-/// access control, and where the certificates are.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Security {
-    /// `tls`: sessions use TLS with client certificates and the cell's access-control rules.
-    pub tls: bool,
-    /// `certs`: the directory `armada certs` writes and the sessions read (relative paths are
-    /// resolved against the cell file's directory; default `certs/<cell name>` next to it).
-    pub certs: PathBuf,
-    /// 1-based line of the `[security]` table, when the cell has one.
-    pub line: Option<usize>,
-}
-
-impl Security {
-    /// The development CA's certificate, `<certs>/ca.pem` (every session's root of trust).
-    pub fn ca_certificate(&self) -> PathBuf {
-        self.certs.join("ca.pem")
-    }
-
-    /// The development CA's private key, `<certs>/ca.key`.
-    pub fn ca_key(&self) -> PathBuf {
-        self.certs.join("ca.key")
-    }
-
-    /// The certificate of `identity` (an arm id or [`LAUNCHER_IDENTITY`]), `<certs>/<id>.pem`.
-    pub fn certificate(&self, identity: &str) -> PathBuf {
-        self.certs.join(format!("{identity}.pem"))
-    }
-
-    /// The private key of `identity`, `<certs>/<id>.key`.
-    pub fn key(&self, identity: &str) -> PathBuf {
-        self.certs.join(format!("{identity}.key"))
-    }
 }
 
 /// What an arm does in the group.
@@ -634,117 +581,5 @@ impl Resolver<'_> {
             order,
             security,
         })
-    }
-
-    fn security(
-        &self,
-        section: Option<&Spanned<SecurityFile>>,
-        name: &str,
-        dir: &Path,
-    ) -> Result<Security, MotionError> {
-        let Some(section) = section else {
-            return Ok(Security {
-                tls: false,
-                certs: dir.join("certs").join(name),
-                line: None,
-            });
-        };
-        let s = section.get_ref();
-        let certs = match &s.certs {
-            Some(c) if c.get_ref().trim().is_empty() => {
-                return Err(self.err(
-                    Some(c.span().start),
-                    "security.certs",
-                    "must name a directory",
-                ));
-            }
-            Some(c) if Path::new(c.get_ref()).is_absolute() => PathBuf::from(c.get_ref()),
-            Some(c) => dir.join(c.get_ref()),
-            None => dir.join("certs").join(name),
-        };
-        Ok(Security {
-            tls: *s.tls.get_ref(),
-            certs,
-            line: Some(self.line(section.span().start)),
-        })
-    }
-
-    fn coupling(&self, c: &Spanned<CouplingFile>, key: &str) -> Result<Coupling, MotionError> {
-        let at = c.span().start;
-        Ok(match c.get_ref() {
-            CouplingFile::Rigid { offset } => Coupling::Rigid {
-                offset: match offset {
-                    Some(o) => Some(self.pose(o, at, &format!("{key}.offset"))?),
-                    None => None,
-                },
-            },
-            CouplingFile::Circle {
-                center,
-                radius,
-                turns,
-            } => {
-                if !(radius.is_finite() && *radius > 0.0) {
-                    return Err(self.err(
-                        Some(at),
-                        format!("{key}.radius"),
-                        format!("{radius} m must be positive"),
-                    ));
-                }
-                if !(turns.is_finite() && *turns > 0.0) {
-                    return Err(self.err(
-                        Some(at),
-                        format!("{key}.turns"),
-                        format!("{turns} must be positive"),
-                    ));
-                }
-                Coupling::Circle {
-                    center: self.pose(center, at, &format!("{key}.center"))?,
-                    radius: *radius,
-                    turns: *turns,
-                }
-            }
-        })
-    }
-
-    /// Leaders before followers; a `follows` cycle (which cannot reach the master) is an error.
-    fn topological_order(&self, arms: &[Arm], master: usize) -> Result<Vec<usize>, MotionError> {
-        let mut order = vec![master];
-        let mut placed = vec![false; arms.len()];
-        placed[master] = true;
-        while order.len() < arms.len() {
-            let before = order.len();
-            for (i, a) in arms.iter().enumerate() {
-                if let Role::Slave { leader, .. } = a.role
-                    && !placed[i]
-                    && placed[leader]
-                {
-                    placed[i] = true;
-                    order.push(i);
-                }
-            }
-            if order.len() == before {
-                let stuck: Vec<&str> = arms
-                    .iter()
-                    .enumerate()
-                    .filter(|(i, _)| !placed[*i])
-                    .map(|(_, a)| a.id.as_str())
-                    .collect();
-                let first = arms.iter().find(|a| !placed[self.index(arms, &a.id)]);
-                return Err(MotionError::CellInvalid {
-                    file: self.path.to_path_buf(),
-                    line: first.map(|a| a.line),
-                    key: "follows".into(),
-                    detail: format!(
-                        "arms {} follow each other in a cycle that never reaches the master",
-                        stuck.join(", ")
-                    ),
-                });
-            }
-        }
-        Ok(order)
-    }
-
-    fn index(&self, arms: &[Arm], id: &ArmId) -> usize {
-        arms.iter().position(|a| a.id == *id).unwrap_or(0)
     }
 }
