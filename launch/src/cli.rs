@@ -44,6 +44,65 @@ pub enum Command {
     /// Write a development CA and one TLS certificate per arm and for the launcher, for a cell
     /// with `[security] tls = true` (see docs/SECURITY.md).
     Certs(CertsArgs),
+    /// Emulate a robot controller (the robot side of its protocol, with simulated servo
+    /// dynamics) for an arm whose cell `driver` talks to a real robot (docs/DRIVERS.md).
+    RobotSim(RobotSimArgs),
+}
+
+/// `armada robot-sim`.
+#[derive(Debug, Args)]
+pub struct RobotSimArgs {
+    /// The protocol.
+    #[command(subcommand)]
+    pub kind: RobotSimKind,
+}
+
+/// The controllers `armada robot-sim` emulates.
+#[derive(Debug, Subcommand)]
+pub enum RobotSimKind {
+    /// An ABB IRC5/OmniCore controller running EGM in joint mode (UDP, 4 ms cycle).
+    Egm(EgmSimArgs),
+}
+
+/// `armada robot-sim egm`.
+#[derive(Debug, Args)]
+pub struct EgmSimArgs {
+    /// Where the controller sends its `EgmRobot` messages: the arm's `driver.listen`.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub sensor: String,
+    /// The robot's URDF (its joint count and limits).
+    #[arg(long, value_name = "FILE")]
+    pub urdf: PathBuf,
+    /// The robot's joints at start, rad: q1,...,qn.
+    #[arg(long, value_name = "Q1,...", allow_hyphen_values = true)]
+    pub joints: String,
+    /// EGM cycle, s.
+    #[arg(long, default_value_t = 0.004)]
+    pub cycle: f64,
+    /// Fraction of datagrams lost in each direction.
+    #[arg(long, default_value_t = 0.0)]
+    pub loss: f64,
+    /// Send-time jitter, ± s.
+    #[arg(long, default_value_t = 0.0)]
+    pub jitter: f64,
+    /// Extra delay before a correction takes effect, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub delay: f64,
+    /// Go silent this many seconds after start (the robot keeps its state).
+    #[arg(long, value_name = "S")]
+    pub silent_from: Option<f64>,
+    /// Motors off this many seconds after start.
+    #[arg(long, value_name = "S")]
+    pub motors_off_at: Option<f64>,
+    /// End the EGM motion after this long without a correction (`EGMSetupUC \CommTimeout`), s.
+    #[arg(long, default_value_t = 1.0)]
+    pub comm_timeout: f64,
+    /// Stop after this many seconds.
+    #[arg(long, default_value_t = 600.0)]
+    pub seconds: f64,
+    /// Seed of the loss and jitter generator.
+    #[arg(long, default_value_t = 11)]
+    pub seed: u64,
 }
 
 /// `armada plan`.

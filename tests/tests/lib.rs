@@ -6,6 +6,7 @@ mod cli_basics;
 mod cli_calibrate;
 mod cli_kinematics;
 mod cli_plan;
+mod drivers;
 mod hostile;
 mod launch;
 mod netns;

@@ -656,10 +656,17 @@ fn every_shipped_cell_still_loads_with_a_driver() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "toml") {
                 let cell = Cell::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                let egm = path
+                    .file_stem()
+                    .is_some_and(|s| s.to_string_lossy().ends_with("-egm"));
                 assert!(
-                    cell.arms
-                        .iter()
-                        .all(|a| matches!(a.driver, armada_motion::DriverSpec::Sim(_)))
+                    cell.arms.iter().all(|a| if egm {
+                        matches!(a.driver, armada_motion::DriverSpec::Egm(_))
+                    } else {
+                        matches!(a.driver, armada_motion::DriverSpec::Sim(_))
+                    }),
+                    "{}",
+                    path.display()
                 );
                 n += 1;
             }

@@ -59,7 +59,7 @@ fn load_hosts(path: &Path) -> anyhow::Result<BTreeMap<String, Machine>> {
     Ok(hosts.machine)
 }
 
-fn ctrl_c_flag() -> Arc<AtomicBool> {
+pub(crate) fn ctrl_c_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let f = flag.clone();
     std::thread::spawn(move || {

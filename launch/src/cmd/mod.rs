@@ -9,6 +9,7 @@ mod kinematics;
 pub(crate) mod launch;
 pub(crate) mod parse;
 mod plan;
+mod robot_sim;
 
 use crate::cli::Command;
 
@@ -26,5 +27,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(&args),
         Command::Group(args) => command::run(&args),
         Command::Certs(args) => certs::run(&args),
+        Command::RobotSim(args) => robot_sim::run(&args),
     }
 }

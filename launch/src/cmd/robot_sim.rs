@@ -1,0 +1,76 @@
+//! `armada robot-sim`: the controller side of a robot protocol, with the simulated servo's
+//! dynamics behind it — what tests and users without a robot run against a cell's driver.
+
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use armada_agent::drivers::egm::{EgmEmulator, EgmEmulatorConfig};
+
+use super::parse;
+use crate::cli::{RobotSimArgs, RobotSimKind};
+use crate::exit::input;
+
+/// Runs one emulated controller until its time is up or Ctrl-C; prints a JSON line when it
+/// listens and one with its counts at the end.
+pub fn run(args: &RobotSimArgs) -> anyhow::Result<()> {
+    match &args.kind {
+        RobotSimKind::Egm(a) => egm(a),
+    }
+}
+
+fn egm(a: &crate::cli::EgmSimArgs) -> anyhow::Result<()> {
+    let sensor: SocketAddr = a.sensor.parse().map_err(|e| {
+        input(format!(
+            "--sensor {}: not an address (host:port): {e}",
+            a.sensor
+        ))
+    })?;
+    let chain = armada_kinematics::Chain::from_urdf_file(&a.urdf, None, None)
+        .map_err(|e| input(format!("{}: {e}", a.urdf.display())))?;
+    let joints = parse::numbers(&a.joints, "--joints")?;
+    if joints.len() != chain.dof() {
+        return Err(input(format!(
+            "--joints: {} values for a {}-joint arm ({})",
+            joints.len(),
+            chain.dof(),
+            a.urdf.display()
+        )));
+    }
+    let check = |v: f64, flag: &str, lo: f64, hi: f64| -> anyhow::Result<f64> {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(input(format!("{flag}: {v} is outside [{lo}, {hi}]")))
+        }
+    };
+    let mut cfg = EgmEmulatorConfig::new(sensor, &joints);
+    cfg.cycle = check(a.cycle, "--cycle", 0.001, 0.1)?;
+    cfg.loss = check(a.loss, "--loss", 0.0, 1.0)?;
+    cfg.jitter = check(a.jitter, "--jitter", 0.0, 0.1)?;
+    cfg.extra_delay = check(a.delay, "--delay", 0.0, 1.0)?;
+    cfg.comm_timeout = check(a.comm_timeout, "--comm-timeout", 0.001, 3600.0)?;
+    cfg.max_duration = check(a.seconds, "--seconds", 0.0, 86_400.0)?;
+    cfg.silent_from = a.silent_from;
+    cfg.motors_off_at = a.motors_off_at;
+    cfg.seed = a.seed;
+    let emu = EgmEmulator::start(cfg).context("starting the EGM emulator")?;
+    println!(
+        "{}",
+        serde_json::json!({ "egm_emulator": emu.local_addr().to_string(), "sensor": sensor.to_string() })
+    );
+    let interrupted = super::launch::ctrl_c_flag();
+    let end = Instant::now() + Duration::from_secs_f64(a.seconds);
+    while Instant::now() < end && !interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let summary = serde_json::json!({
+        "robot_messages": emu.robot_messages(),
+        "corrections": emu.corrections(),
+        "bad_corrections": emu.bad_corrections(),
+        "joints": emu.state().positions,
+    });
+    emu.stop();
+    println!("{summary}");
+    Ok(())
+}

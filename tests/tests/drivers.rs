@@ -1,0 +1,155 @@
+//! Real-arm drivers against their controller emulators: `armada robot-sim` processes on the
+//! robot side, `armada launch` on the agents' side.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use armada_e2e::{Process, run_armada, serial, workspace_root};
+use armada_motion::Cell;
+
+const T: Duration = Duration::from_secs(240);
+
+/// A copy of `paper-circle-egm.toml` whose agents listen on free loopback ports, with its
+/// URDF paths made absolute; returns the cell file and the two listen ports.
+fn egm_cell(name: &str) -> (PathBuf, Cell) {
+    let root = workspace_root();
+    let mut text =
+        std::fs::read_to_string(root.join("launch/cells/paper-circle-egm.toml")).unwrap();
+    for fixed in ["127.0.0.1:6511", "127.0.0.1:6512"] {
+        let free = std::net::UdpSocket::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap();
+        text = text.replace(fixed, &free.to_string());
+    }
+    text = text.replace(
+        "../../agents/robots",
+        root.join("agents/robots").to_str().unwrap(),
+    );
+    let dir = std::env::temp_dir().join(format!("armada-egm-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("paper-circle-egm.toml");
+    std::fs::write(&path, text).unwrap();
+    let cell = Cell::load(&path).unwrap();
+    (path, cell)
+}
+
+/// One emulated EGM controller per arm of `cell`, at the arm's home plus `offset[arm]` (rad).
+fn emulators(cell: &Cell, offset: impl Fn(usize) -> Vec<f64>) -> Vec<Process> {
+    let urdf = workspace_root().join("agents/robots/abb_irb2600_12_165.urdf");
+    cell.arms
+        .iter()
+        .enumerate()
+        .map(|(i, arm)| {
+            let armada_motion::DriverSpec::Egm(e) = &arm.driver else {
+                panic!("{} is not on EGM", arm.id);
+            };
+            let joints: Vec<String> = arm
+                .home
+                .iter()
+                .zip(offset(i))
+                .map(|(q, d)| format!("{}", q + d))
+                .collect();
+            let sensor = e.listen.to_string();
+            let joints = format!("--joints={}", joints.join(","));
+            Process::spawn(
+                &format!("egm-{}", arm.id),
+                &[
+                    "robot-sim",
+                    "egm",
+                    "--sensor",
+                    &sensor,
+                    "--urdf",
+                    urdf.to_str().unwrap(),
+                    &joints,
+                    "--seconds",
+                    "200",
+                    "--comm-timeout",
+                    "5",
+                ],
+            )
+            .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn paper_circle_runs_on_two_egm_controllers_and_one_away_from_home_approaches_it() {
+    let _serial = serial();
+    let (path, cell) = egm_cell("run");
+    // r2 (the master) stands 5° away from its home on joint 1: it approaches home first.
+    let sims = emulators(&cell, |i| {
+        let mut d = vec![0.0; 6];
+        if i == 0 {
+            d[0] = 5f64.to_radians();
+        }
+        d
+    });
+    let out = path.with_file_name("out");
+    let run = run_armada(
+        &[
+            "launch",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--until",
+            "2.0",
+        ],
+        T,
+    )
+    .unwrap();
+    assert_eq!(run.code(), Some(0), "{run:?}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let r1 = report["slaves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["arm"] == "r1")
+        .unwrap();
+    eprintln!("relative error of r1 on EGM (max mm): {}", r1["max"]);
+    for c in 0..3 {
+        let e = r1["max"][c].as_f64().unwrap().abs();
+        assert!(e < 5.0, "axis {c}: {e} mm relative error");
+    }
+    for mut s in sims {
+        s.kill();
+    }
+}
+
+#[test]
+fn a_robot_outside_its_joint_limits_refuses_the_start() {
+    let _serial = serial();
+    let (path, cell) = egm_cell("limits");
+    // r1's joint 3 beyond its upper limit (the IRB 2600's axis 3 ends at 75°).
+    let limit = cell.arms[1].chain().joints()[2].limits.upper;
+    let beyond = limit - cell.arms[1].home[2] + 0.05;
+    let sims = emulators(&cell, |i| {
+        let mut d = vec![0.0; 6];
+        if i == 1 {
+            d[2] = beyond;
+        }
+        d
+    });
+    let out = path.with_file_name("out");
+    let run = run_armada(
+        &[
+            "launch",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        T,
+    )
+    .unwrap();
+    assert_ne!(run.code(), Some(0), "{run:?}");
+    let text = format!("{run:?}");
+    assert!(
+        text.contains("joint 3") && text.contains("outside its limits"),
+        "{text}"
+    );
+    for mut s in sims {
+        s.kill();
+    }
+}
