@@ -102,6 +102,23 @@ macro_rules! segment_newtype {
             }
         }
 
+        /// A string matching the segment rule (the JSON form of the name).
+        #[cfg(feature = "schema")]
+        impl schemars::JsonSchema for $name {
+            fn schema_name() -> std::borrow::Cow<'static, str> {
+                stringify!($name).into()
+            }
+
+            fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+                schemars::json_schema!({
+                    "type": "string",
+                    "minLength": 1,
+                    "maxLength": crate::MAX_SEGMENT_LEN,
+                    "pattern": "^[A-Za-z0-9-][A-Za-z0-9_-]*$"
+                })
+            }
+        }
+
         impl<'de> Deserialize<'de> for $name {
             fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
                 let s = String::deserialize(deserializer)?;

@@ -24,6 +24,7 @@ pub const MAX_JOINTS: usize = 16;
 /// Every arm executes a pose at its stamped time, so a slave can cancel the transport delay of
 /// its leader's samples (the leader publishes where it *will* be).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Stamp {
     /// Wall-clock (`CLOCK_REALTIME`) execution time, nanoseconds since the Unix epoch.
     pub unix_nanos: u64,
@@ -33,6 +34,7 @@ pub struct Stamp {
 
 /// A rigid transform: a translation and a unit quaternion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Pose {
     /// Translation `[x, y, z]`, metres.
     pub translation: [f64; 3],
@@ -50,6 +52,7 @@ impl Pose {
 
 /// Whether a [`PoseSample`] is the arm's plan or what it measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum PoseSource {
     /// The pose the arm is commanded to be at (its time law), published ahead of time.
     Planned,
@@ -59,6 +62,7 @@ pub enum PoseSource {
 
 /// One sample of an arm's TCP motion, in the arm's base frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct PoseSample {
     /// The arm the sample is of.
     pub arm: ArmId,
@@ -76,6 +80,7 @@ pub struct PoseSample {
 
 /// One sample of an arm's joint state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct JointSample {
     /// The arm the sample is of.
     pub arm: ArmId,
@@ -91,6 +96,7 @@ pub struct JointSample {
 
 /// Why an arm faulted. The wire carries the variant index (declaration order, from 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum FaultCode {
     /// No inverse-kinematics solution for a required pose.
     IkFailure,
@@ -180,6 +186,7 @@ impl FromStr for FaultCode {
 
 /// The state of one arm's agent.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum ArmState {
     /// Started, not yet prepared for the task.
     Idle,
@@ -220,6 +227,7 @@ impl ArmState {
 
 /// An arm's state report, on change and as a heartbeat.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct ArmStatus {
     /// The arm reporting.
     pub arm: ArmId,
@@ -233,6 +241,7 @@ pub struct ArmStatus {
 
 /// What a [`GroupCommand`] tells every arm of a cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum Command {
     /// Start the coordinated motion; phase time 0 is at the given wall-clock time.
     Start {
@@ -263,6 +272,7 @@ pub enum Command {
 
 /// A command to the whole group of a cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct GroupCommand {
     /// Sequence number, increasing by one per command from this issuer.
     pub seq: u64,
@@ -279,6 +289,7 @@ pub struct GroupCommand {
 /// calibration whose hash does not match its other fields, on encode and on decode, so a field
 /// changed after construction is caught; call [`rehash`](Self::rehash) after a deliberate change.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Calibration {
     /// The arm described.
     pub arm: ArmId,
@@ -367,6 +378,7 @@ impl Calibration {
 /// A slave asking the master to slow the group's time law, because at full speed it would
 /// exceed a limit. The master applies the smallest factor asked for to every arm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct SpeedRequest {
     /// The arm asking.
     pub arm: ArmId,
@@ -445,6 +457,7 @@ impl fmt::Display for MessageKind {
 /// Any protocol message. (Its serde form, externally tagged by kind, is for recordings and
 /// tools such as JSON logs; the wire codec frames each kind's body itself.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum Message {
     /// A TCP pose sample.
     PoseSample(PoseSample),
