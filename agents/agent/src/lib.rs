@@ -50,7 +50,7 @@ pub use agent::{AgentConfig, BRAKE_TIME, JOINTS_PERIOD, Outcome, RunReport, run}
 pub use clock::unix_nanos;
 pub use driver::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 pub use error::AgentError;
-pub use monitor::{Log, Monitor, Received};
+pub use monitor::{Inbox, Log, Monitor, Received};
 pub use schedule::Schedule;
 pub use security::{DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates};
 pub use session::{

@@ -1,8 +1,18 @@
 //! [`Monitor`]: a Zenoh session that watches a whole cell — every message on its keys and every
 //! liveliness change — and can send group commands. The launcher uses it to supervise and
 //! record a run; tests use it to assert on what the agents really published.
+//!
+//! Two ways to keep what arrives: the retained [`Log`] (every message, for tests and short
+//! tools), or a stream ([`Monitor::hub_streaming`], [`Monitor::open_streaming`]) that hands
+//! each decoded message to a bounded channel, [`Inbox`], without retaining it, so a long run's
+//! recorder drains it on its own thread while memory stays flat. The subscriber callback runs
+//! on Zenoh's threads and never blocks: when the channel is full the message is dropped and
+//! counted ([`Inbox::dropped`]). Liveliness and undecodable packets are kept in the [`Log`]
+//! in both modes.
 
 use std::collections::HashSet;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -86,12 +96,63 @@ impl Log {
     }
 }
 
+/// The receiving end of a streaming monitor: every decoded message, in arrival order, once.
+///
+/// The channel is bounded; a message that finds it full is dropped and counted, never
+/// silently lost. The channel ends (receives return `Disconnected`) when the monitor drops.
+pub struct Inbox {
+    rx: Receiver<Received>,
+    dropped: Arc<AtomicU64>,
+}
+
+impl Inbox {
+    /// The next message, waiting at most `timeout`.
+    pub fn recv_timeout(&self, timeout: Duration) -> Result<Received, RecvTimeoutError> {
+        self.rx.recv_timeout(timeout)
+    }
+
+    /// The next message if one is waiting.
+    pub fn try_recv(&self) -> Result<Received, TryRecvError> {
+        self.rx.try_recv()
+    }
+
+    /// Messages dropped so far because the channel was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// Where the subscriber puts decoded messages.
+enum Keep {
+    /// In the [`Log`].
+    Log,
+    /// Into a bounded channel (see [`Inbox`]).
+    Stream {
+        tx: SyncSender<Received>,
+        dropped: Arc<AtomicU64>,
+    },
+}
+
+/// A bounded channel for a streaming monitor.
+fn stream(capacity: usize) -> (Keep, Inbox) {
+    let (tx, rx) = std::sync::mpsc::sync_channel(capacity.max(1));
+    let dropped = Arc::new(AtomicU64::new(0));
+    (
+        Keep::Stream {
+            tx,
+            dropped: dropped.clone(),
+        },
+        Inbox { rx, dropped },
+    )
+}
+
 /// Watches a cell and sends it commands.
 pub struct Monitor {
     session: zenoh::Session,
     cell: CellName,
     endpoint: Option<String>,
     log: Arc<Mutex<Log>>,
+    dropped: Option<Arc<AtomicU64>>,
     commands: zenoh::pubsub::Publisher<'static>,
     seq: Mutex<u64>,
     _subscriber: zenoh::pubsub::Subscriber<()>,
@@ -110,6 +171,36 @@ impl Monitor {
     /// endpoint and presents that identity's certificate (for the launcher,
     /// `SessionSecurity::of_cell(&cell, LAUNCHER_IDENTITY)`).
     pub fn hub_with(cell: &str, security: Option<SessionSecurity>) -> Result<Monitor, AgentError> {
+        Monitor::hub_keeping(cell, security, Keep::Log)
+    }
+
+    /// A hub (as [`Monitor::hub_with`]) that streams every decoded message into an [`Inbox`]
+    /// of `capacity` messages instead of retaining it; [`Log::messages`] stays empty.
+    pub fn hub_streaming(
+        cell: &str,
+        security: Option<SessionSecurity>,
+        capacity: usize,
+    ) -> Result<(Monitor, Inbox), AgentError> {
+        let (keep, inbox) = stream(capacity);
+        Ok((Monitor::hub_keeping(cell, security, keep)?, inbox))
+    }
+
+    /// A monitor with explicit Zenoh options (as [`Monitor::open`]) that streams every decoded
+    /// message into an [`Inbox`] of `capacity` messages instead of retaining it.
+    pub fn open_streaming(
+        cell: &str,
+        options: &ZenohOptions,
+        capacity: usize,
+    ) -> Result<(Monitor, Inbox), AgentError> {
+        let (keep, inbox) = stream(capacity);
+        Ok((Monitor::open_keeping(cell, options, keep)?, inbox))
+    }
+
+    fn hub_keeping(
+        cell: &str,
+        security: Option<SessionSecurity>,
+        keep: Keep,
+    ) -> Result<Monitor, AgentError> {
         let endpoint = if security.is_some() {
             free_loopback_secure_endpoint()?
         } else {
@@ -119,31 +210,51 @@ impl Monitor {
             security,
             ..ZenohOptions::listening(endpoint.clone())
         };
-        let mut m = Monitor::open(cell, &options)?;
+        let mut m = Monitor::open_keeping(cell, &options, keep)?;
         m.endpoint = Some(endpoint);
         Ok(m)
     }
 
     /// A monitor with explicit Zenoh options.
     pub fn open(cell: &str, options: &ZenohOptions) -> Result<Monitor, AgentError> {
+        Monitor::open_keeping(cell, options, Keep::Log)
+    }
+
+    fn open_keeping(cell: &str, options: &ZenohOptions, keep: Keep) -> Result<Monitor, AgentError> {
         let cell = CellName::new(cell)?;
         let session = options.open()?;
         let log = Arc::new(Mutex::new(Log::default()));
         let sink = log.clone();
+        let dropped = match &keep {
+            Keep::Stream { dropped, .. } => Some(dropped.clone()),
+            Keep::Log => None,
+        };
         let subscriber = session
             .declare_subscriber(key::cell_wildcard(&cell))
             .callback(move |sample| {
                 let at = unix_nanos();
                 let bytes = sample.payload().to_bytes();
-                let decoded = armada_protocol::decode(&bytes);
-                if let Ok(mut log) = sink.lock() {
-                    match decoded {
-                        Ok(message) => log.messages.push(Received {
-                            at,
-                            key: sample.key_expr().as_str().to_string(),
-                            message,
-                        }),
-                        Err(_) => log.bad_packets += 1,
+                let received = armada_protocol::decode(&bytes).map(|message| Received {
+                    at,
+                    key: sample.key_expr().as_str().to_string(),
+                    message,
+                });
+                match (received, &keep) {
+                    (Ok(r), Keep::Stream { tx, dropped }) => match tx.try_send(r) {
+                        Ok(()) | Err(TrySendError::Disconnected(_)) => {}
+                        Err(TrySendError::Full(_)) => {
+                            dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                    },
+                    (Ok(r), Keep::Log) => {
+                        if let Ok(mut log) = sink.lock() {
+                            log.messages.push(r);
+                        }
+                    }
+                    (Err(_), _) => {
+                        if let Ok(mut log) = sink.lock() {
+                            log.bad_packets += 1;
+                        }
                     }
                 }
             })
@@ -182,6 +293,7 @@ impl Monitor {
             cell,
             endpoint: None,
             log,
+            dropped,
             commands,
             seq: Mutex::new(0),
             _subscriber: subscriber,
@@ -193,6 +305,14 @@ impl Monitor {
     /// The endpoint agents connect to, if this monitor is the hub.
     pub fn endpoint(&self) -> Option<&str> {
         self.endpoint.as_deref()
+    }
+
+    /// Messages a streaming monitor dropped so far because its [`Inbox`] was full (0 for a
+    /// monitor that retains its [`Log`]).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+            .as_ref()
+            .map_or(0, |d| d.load(Ordering::Relaxed))
     }
 
     /// The cell watched.

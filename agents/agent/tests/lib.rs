@@ -10,6 +10,7 @@ use armada_protocol::{Command, Stream};
 use rand::{Rng, SeedableRng};
 
 mod security;
+mod streaming;
 
 fn cell_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
