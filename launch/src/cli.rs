@@ -239,6 +239,27 @@ pub enum BenchCommand {
     /// A master and N slave agents as processes on loopback: publish → slave latency, compute
     /// time per sample, missed periods, timing-induced relative error, memory.
     Latency(LatencyArgs),
+    /// The run recorder alone: synthetic messages of an N-arm cell through the launcher's
+    /// recording path (run.mcap, CSVs, report statistics) as fast as it goes, printing the
+    /// process's resident memory as the recorded run grows.
+    Record(RecordBenchArgs),
+}
+
+/// `armada bench record`.
+#[derive(Debug, Args)]
+pub struct RecordBenchArgs {
+    /// Arms in the cell (one master, the rest its slaves).
+    #[arg(long, default_value_t = 2)]
+    pub arms: usize,
+    /// Control rate of the recorded run, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 250.0)]
+    pub rate: f64,
+    /// Length of the recorded run, s.
+    #[arg(long, default_value_t = 3600.0)]
+    pub seconds: f64,
+    /// Where to write the recording (default: a temporary directory, removed at the end).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 /// `armada bench latency`.

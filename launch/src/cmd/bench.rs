@@ -37,7 +37,7 @@ use crate::cli::{BenchArgs, BenchCommand, LatencyArgs};
 use crate::exit::input;
 
 /// The robot every bench arm uses (shipped in the binary, written next to the cell).
-const ROBOT: &str = include_str!("../../../agents/robots/abb_irb2600_12_165.urdf");
+pub(super) const ROBOT: &str = include_str!("../../../agents/robots/abb_irb2600_12_165.urdf");
 /// Master home (the four-arm-carry master): tool 0.3 m down at (0, 0, 0.7) in the world.
 const MASTER_HOME: &str =
     "[0.0, 0.212951219843, -0.014255972506, 0.0, 1.372101079459, -3.14159265359]";
@@ -52,11 +52,18 @@ const STROKE_TIME: f64 = 1.5;
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     match &args.what {
         BenchCommand::Latency(a) => latency(a),
+        BenchCommand::Record(a) => super::bench_record::record(a),
     }
 }
 
 /// The generated bench cell's TOML text.
-fn cell_text(slaves: usize, rate: f64, seconds: f64, preview: u32, deadline: u32) -> String {
+pub(super) fn cell_text(
+    slaves: usize,
+    rate: f64,
+    seconds: f64,
+    preview: u32,
+    deadline: u32,
+) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,

@@ -4,19 +4,20 @@ use std::collections::BTreeMap;
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Process, Stdio};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use armada_agent::{Monitor, SessionSecurity, ZenohOptions};
+use armada_agent::{Inbox, Monitor, SessionSecurity, ZenohOptions};
 use armada_motion::{Cell, plan_with};
-use armada_protocol::{ArmState, Command, PoseSource};
+use armada_protocol::{ArmState, Command};
 
 use super::agent::zenoh_options;
 use crate::cli::{LaunchArgs, ReportArgs};
 use crate::exit::input;
-use crate::record::{self, Meta};
+use crate::record::{self, Meta, Recorder, Report};
 
 /// A launch that ended because an arm failed (exit status 6).
 #[derive(Debug)]
@@ -167,16 +168,24 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
             sec.cell
         )));
     }
-    let monitor = if options.listen.is_empty() && options.config.is_none() {
-        let m = Monitor::hub_with(&cell.name, options.security.clone())?;
+    // The output directory first: the run is recorded into it as it goes.
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(&cell.name));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (monitor, inbox) = if options.listen.is_empty() && options.config.is_none() {
+        let (m, inbox) =
+            Monitor::hub_streaming(&cell.name, options.security.clone(), INBOX_CAPACITY)?;
         options.listen = m
             .endpoint()
             .map(|e| vec![e.to_string()])
             .unwrap_or_default();
-        m
+        (m, inbox)
     } else {
-        Monitor::open(&cell.name, &options)?
+        Monitor::open_streaming(&cell.name, &options, INBOX_CAPACITY)?
     };
+    let recorder = RecorderThread::start(&cell, &dir, inbox)?;
     let hub = options
         .listen
         .first()
@@ -231,7 +240,6 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         });
     }
 
-    let setup = armada_motion::plan::Setup::new(&cell)?;
     let mut worst_mm: f64 = 0.0;
     let interrupted = ctrl_c_flag();
     let progress = Progress::new(duration, std::io::stderr().is_terminal());
@@ -244,28 +252,28 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
             let status = a.exit.map(|s| s.to_string()).unwrap_or_default();
             break Some(format!("arm {} exited ({status})", a.arm));
         }
-        if let Some(e) = monitor.with_log(|l| latest_error_mm(l, &cell, &setup, plan.time_scale)) {
-            worst_mm = worst_mm.max(e);
-        }
-        let (done, fault, phase) = monitor.with_log(|l| {
+        let ((done, fault, phase, worst), failed) = recorder.view(|r| {
+            let s = r.stats();
             let done = cell
                 .arms
                 .iter()
-                .all(|a| matches!(l.status(&a.id), Some((_, ArmState::Finished))));
-            let fault = cell.arms.iter().find_map(|a| match l.status(&a.id) {
-                Some((_, ArmState::Fault { code, reason })) => Some(format!(
+                .all(|a| matches!(s.state(&a.id), Some(ArmState::Finished)));
+            let fault = cell.arms.iter().find_map(|a| match s.state(&a.id) {
+                Some(ArmState::Fault { code, reason }) => Some(format!(
                     "arm {} faulted ({}): {reason}",
                     a.id,
                     code.as_str()
                 )),
                 _ => None,
             });
-            let phase = l
-                .poses(&master, PoseSource::Measured)
-                .last()
-                .map(|(_, p)| p.stamp.phase_time);
-            (done, fault, phase)
+            (done, fault, s.phase(&master), s.worst_mm())
         });
+        if let Some(e) = failed {
+            break Some(format!("the recorder failed: {e:#}"));
+        }
+        if let Some(e) = worst {
+            worst_mm = worst_mm.max(e);
+        }
         progress.update(phase.unwrap_or(-plan.approach), worst_mm);
         if done {
             break None;
@@ -289,18 +297,27 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     progress.finish();
     if failure.is_some() {
         // Everyone else holds first (they react by themselves); give them a moment to say so.
-        let _ = monitor.wait_until(Duration::from_secs(2), "the group holds", |l| {
-            cell.arms.iter().all(|a| {
-                !l.alive.contains(&a.id)
-                    || matches!(
-                        l.status(&a.id),
-                        Some((
-                            _,
-                            ArmState::Holding { .. } | ArmState::Fault { .. } | ArmState::Finished
-                        ))
-                    )
-            })
-        });
+        let until = Instant::now() + Duration::from_secs(2);
+        while Instant::now() < until {
+            let alive = monitor.with_log(|l| l.alive.clone());
+            let settled = recorder.view(|r| {
+                cell.arms.iter().all(|a| {
+                    !alive.contains(&a.id)
+                        || matches!(
+                            r.stats().state(&a.id),
+                            Some(
+                                ArmState::Holding { .. }
+                                    | ArmState::Fault { .. }
+                                    | ArmState::Finished
+                            )
+                        )
+                })
+            });
+            if settled.0 {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
     }
     monitor.send(Command::Shutdown)?;
     wait_all(&mut agents, Duration::from_secs(15));
@@ -317,19 +334,20 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         }
     }
 
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&cell.name));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let messages = monitor.drain();
+    // Every agent has exited: what is still in the inbox is the last of the run.
+    let dropped_messages = monitor.dropped();
+    drop(monitor);
     let meta = Meta {
         cell_path: cell_path.clone(),
         agent_reports: reports,
+        dropped_messages,
     };
-    record::write_csvs(&cell, &messages, &dir)?;
-    record::write_mcap(&dir.join("run.mcap"), &messages, &meta)?;
-    let report = record::write_report(&cell, &messages, &meta, &dir)?;
+    if dropped_messages > 0 {
+        eprintln!(
+            "armada launch: the recorder's inbox was full and dropped {dropped_messages} messages"
+        );
+    }
+    let report = recorder.finish(&meta)?;
     for s in &report.slaves {
         println!(
             "{}: max |error| {:.3} mm (x {:.3}, y {:.3}, z {:.3}), {:.4}° (roll {:.4}, pitch {:.4}, yaw {:.4})",
@@ -353,10 +371,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
 
 /// `armada report DIR`: regenerates the report from `DIR/run.mcap`.
 pub fn report(args: &ReportArgs) -> anyhow::Result<()> {
-    let (messages, meta) =
-        record::read_mcap(&args.dir.join("run.mcap")).map_err(|e| input(format!("{e:#}")))?;
-    let cell = Cell::load(&meta.cell_path)?;
-    let report = record::write_report(&cell, &messages, &meta, &args.dir)?;
+    let report = record::regenerate(&args.dir).map_err(|e| input(format!("{e:#}")))?;
     println!(
         "report for {} ({} slaves) written to {}",
         report.cell,
@@ -419,54 +434,90 @@ impl Progress {
     }
 }
 
-/// The largest position error (mm) of any slave's latest measured TCP against its constraint on
-/// its leader's measured TCP of the same control period, from the newest messages only.
-fn latest_error_mm(
-    log: &armada_agent::Log,
-    cell: &Cell,
-    setup: &armada_motion::plan::Setup,
-    scale: f64,
-) -> Option<f64> {
-    use armada_protocol::Message;
-    // Newest measured pose per arm and phase, from the tail of the log.
-    let mut latest: BTreeMap<(String, i64), nalgebra::Isometry3<f64>> = BTreeMap::new();
-    let mut newest: BTreeMap<String, (i64, f64)> = BTreeMap::new();
-    for r in log.messages.iter().rev().take(400) {
-        if let Message::PoseSample(p) = &r.message
-            && p.source == PoseSource::Measured
-            && p.stamp.phase_time >= 0.0
-            && let Some(pose) = armada_agent::from_wire_pose(&p.pose)
-        {
-            let key = (p.stamp.phase_time * 1e9).round() as i64;
-            latest
-                .entry((p.arm.as_str().to_string(), key))
-                .or_insert(pose);
-            newest
-                .entry(p.arm.as_str().to_string())
-                .or_insert((key, p.stamp.phase_time));
+/// The launcher's inbox: messages between the monitor's subscriber and the recorder thread
+/// (about 10 s of a two-arm cell at 1 kHz; ~0.1 KiB each).
+const INBOX_CAPACITY: usize = 65_536;
+
+/// The recorder on its own thread, draining the monitor's inbox while the run goes.
+struct RecorderThread {
+    shared: Arc<Mutex<Recording>>,
+    stop: Arc<AtomicBool>,
+    thread: std::thread::JoinHandle<()>,
+}
+
+/// The recorder and the first error it hit (after which it records nothing more).
+struct Recording {
+    recorder: Recorder,
+    error: Option<anyhow::Error>,
+}
+
+impl RecorderThread {
+    fn start(cell: &Cell, dir: &Path, inbox: Inbox) -> anyhow::Result<RecorderThread> {
+        let shared = Arc::new(Mutex::new(Recording {
+            recorder: Recorder::create(cell, dir)?,
+            error: None,
+        }));
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let shared = shared.clone();
+            let stop = stop.clone();
+            std::thread::Builder::new()
+                .name("recorder".into())
+                .spawn(move || {
+                    loop {
+                        let r = match inbox.recv_timeout(Duration::from_millis(50)) {
+                            Ok(r) => r,
+                            Err(RecvTimeoutError::Timeout) if !stop.load(Ordering::Relaxed) => {
+                                continue;
+                            }
+                            Err(_) => break,
+                        };
+                        let mut rec = match shared.lock() {
+                            Ok(g) => g,
+                            Err(p) => p.into_inner(),
+                        };
+                        if rec.error.is_none()
+                            && let Err(e) = rec.recorder.record(&r)
+                        {
+                            rec.error = Some(e);
+                        }
+                    }
+                })
+                .context("cannot start the recorder thread")?
+        };
+        Ok(RecorderThread {
+            shared,
+            stop,
+            thread,
+        })
+    }
+
+    /// Runs `f` on the recorder; also says whether the recorder failed.
+    fn view<R>(&self, f: impl FnOnce(&Recorder) -> R) -> (R, Option<String>) {
+        let rec = match self.shared.lock() {
+            Ok(g) => g,
+            Err(p) => p.into_inner(),
+        };
+        let failed = rec.error.as_ref().map(|e| format!("{e:#}"));
+        (f(&rec.recorder), failed)
+    }
+
+    /// Drains the inbox, stops the thread, and closes the recording with `meta`.
+    fn finish(self, meta: &Meta) -> anyhow::Result<Report> {
+        self.stop.store(true, Ordering::Relaxed);
+        if self.thread.join().is_err() {
+            anyhow::bail!("the recorder thread panicked");
         }
+        let rec = match Arc::try_unwrap(self.shared) {
+            Ok(m) => match m.into_inner() {
+                Ok(r) => r,
+                Err(p) => p.into_inner(),
+            },
+            Err(_) => anyhow::bail!("the recording is still shared"),
+        };
+        if let Some(e) = rec.error {
+            return Err(e.context("recording the run"));
+        }
+        rec.recorder.finish(meta)
     }
-    let mut worst: Option<f64> = None;
-    for (i, arm) in cell.arms.iter().enumerate() {
-        let (armada_motion::Role::Slave { leader, .. }, Some(rel)) = (&arm.role, setup.relative[i])
-        else {
-            continue;
-        };
-        let Some((key, phase)) = newest.get(&arm.id) else {
-            continue;
-        };
-        let l = &cell.arms[*leader];
-        let (Some(mine), Some(theirs)) = (
-            latest.get(&(arm.id.clone(), *key)),
-            latest.get(&(l.id.clone(), *key)),
-        ) else {
-            continue;
-        };
-        let u = setup.path.sample(*phase, scale).progress;
-        let constraint = l.base * theirs * rel.at(u);
-        let (p, _) = armada_motion::pose::relative_error(&constraint, &(arm.base * mine));
-        let e = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() * 1e3;
-        worst = Some(worst.map_or(e, |w: f64| w.max(e)));
-    }
-    worst
 }

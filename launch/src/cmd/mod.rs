@@ -2,6 +2,7 @@
 
 pub(crate) mod agent;
 mod bench;
+mod bench_record;
 pub(crate) mod calibrate;
 mod certs;
 pub(crate) mod command;

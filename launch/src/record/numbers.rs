@@ -1,0 +1,436 @@
+//! The report's numbers, computed as messages arrive in bounded memory: each slave's
+//! relative-pose error (signed maximum with its phase, RMS per axis), the holds and faults, and
+//! the decimated time series the figures draw.
+//!
+//! The error of a slave compares its **measured** TCP with its constraint applied to its
+//! leader's **measured** TCP of the same control period (same phase time), over the coordinated
+//! phase while it advances (after the group's start, phase ≥ 0). A phase that repeats on an
+//! arm's stream (a hold, the rest at the end) has no unique period and is left out. An arm's
+//! phase never goes back, so a repeat is a run of equal phases: each arm's samples pass
+//! through a one-sample look-ahead ([`Unique`]) and leader and slave samples of the same phase
+//! meet in two small waiting maps, pruned as each stream moves past them.
+
+use std::collections::BTreeMap;
+
+use armada_agent::{Received, from_wire_pose};
+use armada_motion::pose::relative_error;
+use armada_motion::{Cell, Role, plan::Setup};
+use armada_protocol::{ArmState, Command, Message, PoseSource};
+use nalgebra::Isometry3;
+
+/// Points kept per figure series (older points are thinned to every other one beyond it).
+const SERIES_POINTS: usize = 16_384;
+
+/// At most this many samples wait for their partner of the same phase; the oldest goes.
+const MAX_WAITING: usize = 100_000;
+
+/// At most this many hold/fault events are listed.
+const MAX_EVENTS: usize = 10_000;
+
+/// Everything the report says about one slave.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SlaveErrors {
+    /// The slave.
+    pub arm: String,
+    /// Its leader.
+    pub leader: String,
+    /// Number of samples compared.
+    pub samples: usize,
+    /// Per component (x, y, z mm; roll, pitch, yaw deg): the signed value of largest magnitude.
+    pub max: [f64; 6],
+    /// Phase time at which each maximum occurs, s.
+    pub max_at: [f64; 6],
+    /// Root mean square per component.
+    pub rms: [f64; 6],
+}
+
+/// The run's report data.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Report {
+    /// The cell's name.
+    pub cell: String,
+    /// Per slave errors of the measured TCP against its constraint on the leader's measured TCP.
+    pub slaves: Vec<SlaveErrors>,
+    /// Holds and faults: (phase s, arm, state, reason).
+    pub events: Vec<(f64, String, String, String)>,
+    /// The agents' own reports (sample lead/age, compute time, missed periods).
+    pub agents: BTreeMap<String, serde_json::Value>,
+    /// Messages the recorder's inbox dropped because it was full (0 in a healthy run).
+    pub dropped_messages: u64,
+}
+
+/// A series of at most [`SERIES_POINTS`] points, evenly thinned as it grows.
+#[derive(Debug, Clone)]
+pub struct Decimated<T> {
+    points: Vec<T>,
+    stride: usize,
+    seen: usize,
+}
+
+impl<T> Default for Decimated<T> {
+    fn default() -> Self {
+        Decimated {
+            points: Vec::new(),
+            stride: 1,
+            seen: 0,
+        }
+    }
+}
+
+impl<T> Decimated<T> {
+    /// Offers one point; every `stride`-th is kept.
+    pub fn push(&mut self, p: T) {
+        if self.seen.is_multiple_of(self.stride) {
+            self.points.push(p);
+            if self.points.len() >= SERIES_POINTS {
+                let mut i = 0;
+                self.points.retain(|_| {
+                    i += 1;
+                    (i - 1) % 2 == 0
+                });
+                self.stride *= 2;
+            }
+        }
+        self.seen += 1;
+    }
+
+    /// The points kept, in order.
+    pub fn points(&self) -> &[T] {
+        &self.points
+    }
+}
+
+/// One error sample for the figures: (phase s, xyz mm, rpy deg).
+pub type ErrorRow = (f64, [f64; 3], [f64; 3]);
+
+/// The series the figures draw, per arm (in cell order) and per slave.
+#[derive(Debug, Default)]
+pub struct Series {
+    /// Measured joints: (s since the arm's first joint sample, positions).
+    pub joints: Vec<Decimated<(f64, Vec<f64>)>>,
+    /// Measured TCP in the world frame, m.
+    pub world: Vec<Decimated<[f64; 3]>>,
+    /// Each slave's error samples, by slave id.
+    pub errors: Vec<(String, Decimated<ErrorRow>)>,
+}
+
+/// One measured sample in the world frame.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    wall: u64,
+    phase: f64,
+    pose: Isometry3<f64>,
+}
+
+fn phase_key(phase: f64) -> i64 {
+    (phase * 1e9).round() as i64
+}
+
+/// One arm's measured stream with a one-sample look-ahead: it releases each sample with
+/// whether its phase was unique (a later sample of the same stamp replaces it).
+#[derive(Debug, Default)]
+struct Unique {
+    held: Option<(Sample, usize)>,
+}
+
+impl Unique {
+    fn push(&mut self, s: Sample) -> Option<(Sample, bool)> {
+        match &mut self.held {
+            Some((h, n)) if phase_key(h.phase) == phase_key(s.phase) => {
+                if h.wall != s.wall {
+                    *n += 1;
+                }
+                *h = s;
+                None
+            }
+            held => held.replace((s, 1)).map(|(h, n)| (h, n == 1)),
+        }
+    }
+
+    fn finish(&mut self) -> Option<(Sample, bool)> {
+        self.held.take().map(|(h, n)| (h, n == 1))
+    }
+}
+
+/// Running signed maximum and RMS per component.
+#[derive(Debug, Default)]
+struct Running {
+    n: usize,
+    max: [f64; 6],
+    max_at: [f64; 6],
+    sq: [f64; 6],
+}
+
+impl Running {
+    fn add(&mut self, phase: f64, v: [f64; 6]) {
+        self.n += 1;
+        for (c, v) in v.into_iter().enumerate() {
+            if v.abs() > self.max[c].abs() {
+                self.max[c] = v;
+                self.max_at[c] = phase;
+            }
+            self.sq[c] += v * v;
+        }
+    }
+}
+
+/// The pose slave `slave` must have, given its leader's world pose at `phase` (world frame).
+///
+/// This is the one place the report evaluates the coupling law.
+fn constraint(
+    setup: &Setup,
+    scale: f64,
+    slave: usize,
+    leader: &Isometry3<f64>,
+    phase: f64,
+) -> Option<Isometry3<f64>> {
+    let rel = setup.relative.get(slave).copied().flatten()?;
+    let u = setup.path.sample(phase, scale).progress;
+    Some(leader * rel.at(u))
+}
+
+/// One slave's pairing of its samples with its leader's, and its statistics.
+#[derive(Debug)]
+struct Pair {
+    slave: usize,
+    leader: usize,
+    /// Unique leader samples waiting for the slave's, by phase key.
+    lead: BTreeMap<i64, Isometry3<f64>>,
+    /// Slave samples waiting for the leader's, by phase key.
+    mine: BTreeMap<i64, Sample>,
+    lead_done: Option<i64>,
+    mine_done: Option<i64>,
+    stats: Running,
+}
+
+/// The report's statistics and series, fed one message at a time.
+pub struct Stats {
+    setup: Setup,
+    scale: f64,
+    started: Option<u64>,
+    unique: Vec<Unique>,
+    pairs: Vec<Pair>,
+    joints_t0: Vec<Option<f64>>,
+    last_state: BTreeMap<String, String>,
+    events: Vec<(f64, String, String, String)>,
+    series: Series,
+    worst_mm: Option<f64>,
+    latest: BTreeMap<String, ArmState>,
+    latest_phase: BTreeMap<String, f64>,
+}
+
+impl Stats {
+    /// Statistics for a run of `cell`.
+    pub fn new(cell: &Cell) -> anyhow::Result<Stats> {
+        let setup = Setup::new(cell)?;
+        let scale = armada_motion::plan(cell).map_or(1.0, |p| p.time_scale);
+        let n = cell.arms.len();
+        let mut pairs = Vec::new();
+        let mut errors = Vec::new();
+        for (i, arm) in cell.arms.iter().enumerate() {
+            if let (Role::Slave { leader, .. }, Some(_)) = (&arm.role, setup.relative[i]) {
+                pairs.push(Pair {
+                    slave: i,
+                    leader: *leader,
+                    lead: BTreeMap::new(),
+                    mine: BTreeMap::new(),
+                    lead_done: None,
+                    mine_done: None,
+                    stats: Running::default(),
+                });
+                errors.push((arm.id.clone(), Decimated::default()));
+            }
+        }
+        Ok(Stats {
+            setup,
+            scale,
+            started: None,
+            unique: (0..n).map(|_| Unique::default()).collect(),
+            pairs,
+            joints_t0: vec![None; n],
+            last_state: BTreeMap::new(),
+            events: Vec::new(),
+            series: Series {
+                joints: (0..n).map(|_| Decimated::default()).collect(),
+                world: (0..n).map(|_| Decimated::default()).collect(),
+                errors,
+            },
+            worst_mm: None,
+            latest: BTreeMap::new(),
+            latest_phase: BTreeMap::new(),
+        })
+    }
+
+    /// Takes one message.
+    pub fn record(&mut self, cell: &Cell, r: &Received) {
+        match &r.message {
+            Message::GroupCommand(g) => {
+                if let Command::Start { at_unix_nanos } = g.command {
+                    self.started.get_or_insert(at_unix_nanos);
+                }
+            }
+            Message::PoseSample(p) if p.source == PoseSource::Measured => {
+                let Some(i) = cell.arms.iter().position(|a| a.id == p.arm.as_str()) else {
+                    return;
+                };
+                self.latest_phase
+                    .insert(p.arm.as_str().to_string(), p.stamp.phase_time);
+                let Some(t) = from_wire_pose(&p.pose) else {
+                    return;
+                };
+                let pose = cell.arms[i].base * t;
+                let v = pose.translation.vector;
+                self.series.world[i].push([v.x, v.y, v.z]);
+                let s = Sample {
+                    wall: p.stamp.unix_nanos,
+                    phase: p.stamp.phase_time,
+                    pose,
+                };
+                if let Some((s, unique)) = self.unique[i].push(s) {
+                    self.settled(i, s, unique);
+                }
+            }
+            Message::JointSample(j) => {
+                if let Some(i) = cell.arms.iter().position(|a| a.id == j.arm.as_str()) {
+                    let t = j.stamp.unix_nanos as f64 * 1e-9;
+                    let t0 = *self.joints_t0[i].get_or_insert(t);
+                    self.series.joints[i].push((t - t0, j.positions.clone()));
+                }
+            }
+            Message::ArmStatus(s) => {
+                let arm = s.arm.as_str().to_string();
+                self.latest.insert(arm.clone(), s.state.clone());
+                let name = s.state.name().to_string();
+                if self.last_state.get(&arm) == Some(&name) {
+                    return;
+                }
+                self.last_state.insert(arm.clone(), name.clone());
+                let reason = match &s.state {
+                    ArmState::Holding { reason } => reason.clone(),
+                    ArmState::Fault { code, reason } => format!("{}: {reason}", code.as_str()),
+                    _ => return,
+                };
+                if self.events.len() < MAX_EVENTS {
+                    self.events.push((s.stamp.phase_time, arm, name, reason));
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// A sample of arm `i` leaves its look-ahead: pair it with its partners.
+    fn settled(&mut self, i: usize, s: Sample, unique: bool) {
+        let key = phase_key(s.phase);
+        let started = self.started.unwrap_or(u64::MAX);
+        for k in 0..self.pairs.len() {
+            let pair = &mut self.pairs[k];
+            let mut hit = None;
+            if pair.leader == i {
+                pair.lead_done = Some(key);
+                if unique {
+                    match pair.mine.remove(&key) {
+                        Some(m) => hit = Some((m, s.pose)),
+                        None => {
+                            pair.lead.insert(key, s.pose);
+                        }
+                    }
+                }
+                // A slave sample at or before the leader's newest phase can no longer match.
+                while pair.mine.first_key_value().is_some_and(|(k, _)| *k <= key) {
+                    pair.mine.pop_first();
+                }
+            }
+            if pair.slave == i {
+                pair.mine_done = Some(key);
+                if unique && s.phase >= 0.0 && s.wall >= started {
+                    match pair.lead.remove(&key) {
+                        Some(l) => hit = Some((s, l)),
+                        None if pair.lead_done.is_none_or(|d| key > d) => {
+                            pair.mine.insert(key, s);
+                        }
+                        None => {}
+                    }
+                }
+                while pair.lead.first_key_value().is_some_and(|(k, _)| *k <= key) {
+                    pair.lead.pop_first();
+                }
+            }
+            if pair.lead.len() > MAX_WAITING {
+                pair.lead.pop_first();
+            }
+            if pair.mine.len() > MAX_WAITING {
+                pair.mine.pop_first();
+            }
+            if let Some((mine, lead)) = hit {
+                self.compare(k, &mine, &lead);
+            }
+        }
+    }
+
+    /// One slave sample against its constraint on the leader's sample of the same period.
+    fn compare(&mut self, k: usize, mine: &Sample, lead: &Isometry3<f64>) {
+        let slave = self.pairs[k].slave;
+        let Some(c) = constraint(&self.setup, self.scale, slave, lead, mine.phase) else {
+            return;
+        };
+        let (p, r) = relative_error(&c, &mine.pose);
+        let p = p.map(|v| v * 1e3);
+        let r = r.map(f64::to_degrees);
+        let pair = &mut self.pairs[k];
+        pair.stats
+            .add(mine.phase, [p[0], p[1], p[2], r[0], r[1], r[2]]);
+        let norm = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        self.worst_mm = Some(self.worst_mm.map_or(norm, |w| w.max(norm)));
+        self.series.errors[k].1.push((mine.phase, p, r));
+    }
+
+    /// The largest position error norm (mm) of any slave so far.
+    pub fn worst_mm(&self) -> Option<f64> {
+        self.worst_mm
+    }
+
+    /// The latest reported state of `arm`.
+    pub fn state(&self, arm: &str) -> Option<&ArmState> {
+        self.latest.get(arm)
+    }
+
+    /// The phase time of `arm`'s latest measured pose.
+    pub fn phase(&self, arm: &str) -> Option<f64> {
+        self.latest_phase.get(arm).copied()
+    }
+
+    /// Releases the look-aheads and returns the report (without the agents' reports) and the
+    /// series for the figures.
+    pub fn finish(mut self, cell: &Cell) -> (Report, Series) {
+        for i in 0..self.unique.len() {
+            if let Some((s, unique)) = self.unique[i].finish() {
+                self.settled(i, s, unique);
+            }
+        }
+        let slaves = self
+            .pairs
+            .iter()
+            .map(|p| {
+                let n = p.stats.n.max(1) as f64;
+                SlaveErrors {
+                    arm: cell.arms[p.slave].id.clone(),
+                    leader: cell.arms[p.leader].id.clone(),
+                    samples: p.stats.n,
+                    max: p.stats.max,
+                    max_at: p.stats.max_at,
+                    rms: p.stats.sq.map(|s| (s / n).sqrt()),
+                }
+            })
+            .collect();
+        (
+            Report {
+                cell: cell.name.clone(),
+                slaves,
+                events: self.events,
+                agents: BTreeMap::new(),
+                dropped_messages: 0,
+            },
+            self.series,
+        )
+    }
+}
