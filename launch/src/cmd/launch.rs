@@ -435,8 +435,9 @@ impl Progress {
 }
 
 /// The launcher's inbox: messages between the monitor's subscriber and the recorder thread
-/// (about 10 s of a two-arm cell at 1 kHz; ~0.1 KiB each).
-const INBOX_CAPACITY: usize = 65_536;
+/// (about 2 s of a four-arm cell at 500 Hz). The channel allocates its slots up front, about
+/// 0.2 KiB each.
+const INBOX_CAPACITY: usize = 16_384;
 
 /// The recorder on its own thread, draining the monitor's inbox while the run goes.
 struct RecorderThread {
