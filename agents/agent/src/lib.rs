@@ -59,7 +59,7 @@ pub use agent::{AgentConfig, run};
 pub use clock::unix_nanos;
 pub use drivers::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 pub use error::AgentError;
-pub use monitor::{Log, Monitor, Received};
+pub use monitor::{Inbox, Log, Monitor, Received};
 pub use report::{Outcome, RunReport};
 pub use schedule::BRAKE_TIME;
 pub use schedule::Schedule;

@@ -11,6 +11,7 @@ use rand::{Rng, SeedableRng};
 
 mod egm;
 mod security;
+mod streaming;
 
 fn cell_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
