@@ -34,11 +34,13 @@
 mod angle;
 mod chain;
 mod error;
+mod geometry;
 mod solver;
 mod urdf;
 
 pub mod numeric;
 pub mod opw;
+mod opw_robots;
 pub mod ur;
 
 pub use angle::wrap_to_pi;

@@ -26,16 +26,16 @@
 //! assert!(n > 0 && n <= 8);
 //! ```
 
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::PI;
 
-use nalgebra::{
-    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
-};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
+use crate::Chain;
 use crate::angle::wrap_to_pi;
-use crate::{Chain, JointKind};
+use crate::geometry::{
+    Axes, REACH_EPS, axes_at_zero, base_axis, clamp_unit, closest_points, iso_from, line_distance,
+    prove, rot_y, rot_z, sign_or, unit_angle,
+};
 
 /// Why a chain was not accepted as an OPW arm (logged when the solver falls back to numeric IK).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -125,56 +125,6 @@ impl OpwParameters {
         self
     }
 
-    /// ABB IRB 2600-12/1.65: 0.150, −0.115, 0, 0.445, 0.700, 0.795, 0.085 (the OPW paper's
-    /// table). ABB joint zero has the forearm horizontal, so `offsets[2] = +π/2` (published
-    /// convention: −90°, as in ROS-Industrial's ABB OPW files); all signs +1.
-    pub const fn abb_irb2600_12_165() -> Self {
-        Self::new(0.150, -0.115, 0.0, 0.445, 0.700, 0.795, 0.085)
-            .with_offsets([0.0, 0.0, FRAC_PI_2, 0.0, 0.0, 0.0])
-    }
-
-    /// ABB IRB 4600-60/2.05: 0.175, −0.175, 0, 0.495, 0.900, 0.960, 0.135 (the OPW paper's
-    /// table); ABB joint convention as for [`OpwParameters::abb_irb2600_12_165`].
-    pub const fn abb_irb4600_60_205() -> Self {
-        Self::new(0.175, -0.175, 0.0, 0.495, 0.900, 0.960, 0.135)
-            .with_offsets([0.0, 0.0, FRAC_PI_2, 0.0, 0.0, 0.0])
-    }
-
-    /// ABB IRB 2400/10: 0.100, −0.135, 0, 0.615, 0.705, 0.755, 0.085, J3 offset −90° published
-    /// (`offsets[2] = +π/2` here). Source: `opw_kinematics`' `makeIrb2400_10`, which its tests
-    /// check against an IKFast solver of the ROS-Industrial IRB 2400 URDF.
-    pub const fn abb_irb2400_10() -> Self {
-        Self::new(0.100, -0.135, 0.0, 0.615, 0.705, 0.755, 0.085)
-            .with_offsets([0.0, 0.0, FRAC_PI_2, 0.0, 0.0, 0.0])
-    }
-
-    /// ABB IRB 1300-10/1.15: 0.150, −0.040, 0, 0.544, 0.575, 0.425, 0.090, J3 offset −90°
-    /// published (`offsets[2] = +π/2` here). Source: ROS-Industrial `abb_experimental`,
-    /// `abb_irb1300_support/config/opw_parameters_irb1300_10_115.yaml`.
-    pub const fn abb_irb1300_10_115() -> Self {
-        Self::new(0.150, -0.040, 0.0, 0.544, 0.575, 0.425, 0.090)
-            .with_offsets([0.0, 0.0, FRAC_PI_2, 0.0, 0.0, 0.0])
-    }
-
-    /// KUKA KR 6 R700 sixx: 0.025, −0.035, 0, 0.400, 0.315, 0.365, 0.080, J2 offset −90°
-    /// published (`offsets[1] = +π/2` here), signs −1, 1, 1, −1, 1, −1. Source: the OPW paper
-    /// and `opw_kinematics`' `makeKukaKR6_R700_sixx`.
-    pub const fn kuka_kr6_r700_sixx() -> Self {
-        Self::new(0.025, -0.035, 0.0, 0.400, 0.315, 0.365, 0.080)
-            .with_offsets([0.0, FRAC_PI_2, 0.0, 0.0, 0.0, 0.0])
-            .with_signs([-1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
-    }
-
-    /// FANUC M-10iA: 0.15, −0.20, 0, 0.45, 0.60, 0.64, 0.10, published offsets 0, 0, −90°, 0, 0,
-    /// 180° (`offsets = [0, 0, π/2, 0, 0, −π]` here), signs 1, 1, −1, −1, −1, −1. Source:
-    /// ROS-Industrial `fanuc`, `fanuc_m10ia_support/config/opw_parameters_m10ia.yaml` (for its
-    /// URDF, whose J3 is relative to the upper arm).
-    pub const fn fanuc_m10ia() -> Self {
-        Self::new(0.15, -0.20, 0.0, 0.45, 0.60, 0.64, 0.10)
-            .with_offsets([0.0, 0.0, FRAC_PI_2, 0.0, 0.0, -PI])
-            .with_signs([1.0, 1.0, -1.0, -1.0, -1.0, -1.0])
-    }
-
     /// Model angles θ of chain joint values `q`: `θi = signs[i] · qi + offsets[i]`.
     #[inline]
     pub fn model_angles(&self, q: &[f64; 6]) -> [f64; 6] {
@@ -205,9 +155,6 @@ pub struct OpwModel {
 
 /// Below this |sin θ5| the wrist is treated as exactly singular by [`OpwModel::solve`].
 const WRIST_EPS: f64 = 1e-12;
-/// Slack on `cos` arguments and squared distances before a pose counts as out of reach
-/// (relative; the resulting pose error is of the same order in m or rad).
-const REACH_EPS: f64 = 1e-12;
 /// Structural tolerance of detection on unit-vector dot products (the proof decides at 1e-9).
 pub(crate) const DIR_TOL: f64 = 1e-6;
 /// Structural tolerance of detection on distances, m.
@@ -524,205 +471,6 @@ fn solve_model(p: &OpwParameters, t: &Isometry3<f64>, out: &mut [[f64; 6]; 8]) -
     n
 }
 
-/// `x` clamped to [−1, 1] when it exceeds that range by at most [`REACH_EPS`]; `None` beyond
-/// (or for NaN).
-#[inline]
-pub(crate) fn clamp_unit(x: f64) -> Option<f64> {
-    if x.abs() <= 1.0 {
-        Some(x)
-    } else if x.abs() <= 1.0 + REACH_EPS {
-        Some(x.signum())
-    } else {
-        None
-    }
-}
-
-/// The angle of a unit vector (sin, cos), in (−π, π]: `atan2(s, c)` for `s² + c² = 1` (to
-/// rounding), without a libm call. The vector is folded into the first octant, the half angle's
-/// tangent `t = min / (1 + max)` (≤ tan(π/8), well conditioned) goes through a degree-21 odd
-/// polynomial for `atan`, and the octant is unfolded. Absolute error ≤ 4e-16 rad for unit
-/// inputs (tested against `atan2`); NaN in, NaN out.
-#[inline]
-pub(crate) fn unit_angle(s: f64, c: f64) -> f64 {
-    let (x, y) = (c.abs(), s.abs());
-    let swapped = y > x;
-    let (small, large) = if swapped { (x, y) } else { (y, x) };
-    let t = small / (1.0 + large);
-    // Estrin's scheme: a short dependency chain, so the calls of one solve overlap.
-    let k = &ATAN_POLY;
-    let u = t * t;
-    let u2 = u * u;
-    let u4 = u2 * u2;
-    let low = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
-    let mid = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
-    let high = (k[8] + k[9] * u) + k[10] * u2;
-    let p = low + mid * u4 + high * (u4 * u4);
-    let mut a = 2.0 * t * p;
-    if swapped {
-        a = FRAC_PI_2 - a;
-    }
-    if c < 0.0 {
-        a = PI - a;
-    }
-    if s < 0.0 { -a } else { a }
-}
-
-/// `atan(t) / t` as a polynomial in `t²` on `0 ≤ t ≤ tan(π/8)`: a least-squares fit at 200
-/// Chebyshev nodes in 50-digit arithmetic (mpmath), max error 6e-17 in double evaluation.
-const ATAN_POLY: [f64; 11] = [
-    1.0,
-    -0.333_333_333_333_285_8,
-    0.199_999_999_988_820_76,
-    -0.142_857_141_829_785_65,
-    0.111_111_062_559_958_19,
-    -0.090_907_747_127_958_27,
-    0.076_899_751_285_696_65,
-    -0.066_404_108_115_352_68,
-    0.056_892_235_017_660_546,
-    -0.043_504_452_574_300_106,
-    0.021_163_217_481_242_648,
-];
-
-/// An isometry from a translation and a rotation matrix that is orthonormal to rounding.
-#[inline]
-pub(crate) fn iso_from(pos: Vector3<f64>, r: Matrix3<f64>) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::from(pos),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
-    )
-}
-
-/// (translation m, rotation rad) difference of two poses; accurate near zero.
-pub(crate) fn pose_gap(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
-    let dt = (a.translation.vector - b.translation.vector).norm();
-    let dq = a.rotation.inverse() * b.rotation;
-    let dr = 2.0 * dq.imag().norm().atan2(dq.scalar().abs());
-    (dt, dr)
-}
-
-/// Checks `model_fk` against `chain.fk` at q = 0 and [`PROOF_SAMPLES`] seeded random
-/// configurations; `Err` says where and by how much they differ.
-pub(crate) fn prove(
-    chain: &Chain,
-    model_fk: impl Fn(&[f64; 6]) -> Isometry3<f64>,
-) -> Result<(), String> {
-    let mut rng = ChaCha8Rng::seed_from_u64(0x0a4d_a0f0_5eed_0001);
-    for i in 0..=PROOF_SAMPLES {
-        let q: [f64; 6] = if i == 0 {
-            [0.0; 6]
-        } else {
-            std::array::from_fn(|_| rng.random_range(-PI..=PI))
-        };
-        let want = chain
-            .fk(&q)
-            .map_err(|e| format!("chain FK failed during the proof: {e}"))?;
-        let got = model_fk(&q);
-        let (dt, dr) = pose_gap(&want, &got);
-        if !(dt <= PROOF_TOL && dr <= PROOF_TOL) {
-            return Err(format!(
-                "proof failed: at q = {q:?} the model differs from the chain by {dt:.3e} m and \
-                 {dr:.3e} rad (tolerance {PROOF_TOL:e})"
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// A point on and the unit direction of each joint axis.
-pub(crate) type Axes = [(Vector3<f64>, Vector3<f64>); 6];
-
-/// Joint positions and unit axes (base-link frame) at q = 0, for a 6-joint all-revolute chain.
-pub(crate) fn axes_at_zero(chain: &Chain) -> Result<Axes, String> {
-    if chain.dof() != 6 {
-        return Err(format!(
-            "the chain has {} movable joints, not 6",
-            chain.dof()
-        ));
-    }
-    for (i, j) in chain.joints().iter().enumerate() {
-        if !matches!(j.kind, JointKind::Revolute | JointKind::Continuous) {
-            return Err(format!("joint {} (`{}`) is not revolute", i + 1, j.name));
-        }
-    }
-    let mut raw = [(Point3::origin(), Unit::new_unchecked(Vector3::z())); 6];
-    chain
-        .joint_axes(&[0.0; 6], &mut raw)
-        .map_err(|e| format!("cannot read the joint axes: {e}"))?;
-    let mut out = [(Vector3::zeros(), Vector3::zeros()); 6];
-    for (slot, (p, a)) in out.iter_mut().zip(raw.iter()) {
-        // Renormalise: the axis went through a chain of rotations.
-        let dir = a.into_inner();
-        let norm = dir.norm();
-        if !(norm.is_finite() && norm > 0.5) {
-            return Err("a joint axis is degenerate".into());
-        }
-        *slot = (p.coords, dir / norm);
-    }
-    Ok(out)
-}
-
-/// Closest points of the lines `p1 + t·d1` and `p2 + s·d2` (unit directions); `None` when they
-/// are parallel.
-pub(crate) fn closest_points(
-    p1: &Vector3<f64>,
-    d1: &Vector3<f64>,
-    p2: &Vector3<f64>,
-    d2: &Vector3<f64>,
-) -> Option<(Vector3<f64>, Vector3<f64>)> {
-    let w = p1 - p2;
-    let b = d1.dot(d2);
-    let denom = 1.0 - b * b;
-    if denom < 1e-12 {
-        return None;
-    }
-    let d = d1.dot(&w);
-    let e = d2.dot(&w);
-    let t = (b * e - d) / denom;
-    let s = (e - b * d) / denom;
-    Some((p1 + d1 * t, p2 + d2 * s))
-}
-
-/// Distance from point `x` to the line through `p` along unit `d`.
-pub(crate) fn line_distance(x: &Vector3<f64>, p: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
-    let w = x - p;
-    (w - d * w.dot(d)).norm()
-}
-
-/// ±1 by the sign of `x`, with `tie` when |x| is below `eps`.
-#[inline]
-pub(crate) fn sign_or(x: f64, eps: f64, tie: f64) -> f64 {
-    if x > eps {
-        1.0
-    } else if x < -eps {
-        -1.0
-    } else {
-        tie
-    }
-}
-
-/// The base frame's z axis (joint 1, oriented to agree with the base link's z where it can) and
-/// origin (the base-link origin projected on the joint-1 axis).
-pub(crate) fn base_axis(p1: &Vector3<f64>, a1: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>, f64) {
-    let eps1 = sign_or(a1.z, 1e-9, 1.0);
-    let z0 = a1 * eps1;
-    let origin = p1 + z0 * (-p1).dot(&z0);
-    (origin, z0, eps1)
-}
-
-/// Rotation about y by `t` (as a matrix).
-#[inline]
-pub(crate) fn rot_y(t: f64) -> Matrix3<f64> {
-    let (s, c) = t.sin_cos();
-    Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
-}
-
-/// Rotation about z by `t` (as a matrix).
-#[inline]
-pub(crate) fn rot_z(t: f64) -> Matrix3<f64> {
-    let (s, c) = t.sin_cos();
-    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
-}
-
 /// Reads the OPW parameters, base and flange off the chain at q = 0 (not yet proven).
 ///
 /// Conventions where the geometry leaves a choice: a1 ≥ 0, c2 > 0, c3 ≥ 0, c4 ≥ 0, a2 ≤ 0 (the
@@ -882,6 +630,11 @@ fn extract_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::pose_gap;
+    use nalgebra::{Rotation3, Translation3, UnitQuaternion};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use std::f64::consts::FRAC_PI_2;
     use std::f64::consts::TAU;
 
     /// The published sets plus synthetic ones with a lateral offset b (and a1 = a2 = 0).

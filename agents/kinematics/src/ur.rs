@@ -31,10 +31,11 @@ use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::Chain;
 use crate::angle::wrap_to_pi;
-use crate::opw::{
-    DIR_TOL, LEN_TOL, axes_at_zero, base_axis, clamp_unit, closest_points, iso_from, prove, rot_z,
-    sign_or, unit_angle,
+use crate::geometry::{
+    axes_at_zero, base_axis, clamp_unit, closest_points, iso_from, prove, rot_z, sign_or,
+    unit_angle,
 };
+use crate::opw::{DIR_TOL, LEN_TOL};
 
 /// Why a chain was not accepted as a UR-type arm (logged when the solver falls back).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -492,7 +493,7 @@ fn extract(chain: &Chain) -> Result<UrModel, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::opw::pose_gap;
+    use crate::geometry::pose_gap;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
