@@ -37,6 +37,15 @@ fn egm_cell(name: &str) -> (PathBuf, Cell) {
 
 /// One emulated EGM controller per arm of `cell`, at the arm's home plus `offset[arm]` (rad).
 fn emulators(cell: &Cell, offset: impl Fn(usize) -> Vec<f64>) -> Vec<Process> {
+    emulators_with(cell, offset, |_| Vec::new())
+}
+
+/// As [`emulators`], with extra `armada robot-sim egm` options per arm.
+fn emulators_with(
+    cell: &Cell,
+    offset: impl Fn(usize) -> Vec<f64>,
+    extra: impl Fn(usize) -> Vec<String>,
+) -> Vec<Process> {
     let urdf = workspace_root().join("agents/robots/abb_irb2600_12_165.urdf");
     cell.arms
         .iter()
@@ -53,23 +62,25 @@ fn emulators(cell: &Cell, offset: impl Fn(usize) -> Vec<f64>) -> Vec<Process> {
                 .collect();
             let sensor = e.listen.to_string();
             let joints = format!("--joints={}", joints.join(","));
-            Process::spawn(
-                &format!("egm-{}", arm.id),
-                &[
-                    "robot-sim",
-                    "egm",
-                    "--sensor",
-                    &sensor,
-                    "--urdf",
-                    urdf.to_str().unwrap(),
-                    &joints,
-                    "--seconds",
-                    "200",
-                    "--comm-timeout",
-                    "5",
-                ],
-            )
-            .unwrap()
+            let mut args: Vec<String> = [
+                "robot-sim",
+                "egm",
+                "--sensor",
+                &sensor,
+                "--urdf",
+                urdf.to_str().unwrap(),
+                &joints,
+                "--seconds",
+                "200",
+                "--comm-timeout",
+                "5",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+            args.extend(extra(i));
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            Process::spawn(&format!("egm-{}", arm.id), &args).unwrap()
         })
         .collect()
 }
@@ -152,4 +163,51 @@ fn a_robot_outside_its_joint_limits_refuses_the_start() {
     for mut s in sims {
         s.kill();
     }
+}
+
+/// Launches the EGM cell with r1's controller misbehaving as `fault` says, and returns what the
+/// launcher printed; the launch must fail.
+fn launch_with_r1(name: &str, fault: &[&str]) -> String {
+    let (path, cell) = egm_cell(name);
+    let fault: Vec<String> = fault.iter().map(|s| s.to_string()).collect();
+    let sims = emulators_with(
+        &cell,
+        |_| vec![0.0; 6],
+        |i| if i == 1 { fault.clone() } else { Vec::new() },
+    );
+    let out = path.with_file_name("out");
+    let run = run_armada(
+        &[
+            "launch",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--until",
+            "3.0",
+        ],
+        T,
+    )
+    .unwrap();
+    for mut s in sims {
+        s.kill();
+    }
+    assert_ne!(run.code(), Some(0), "{run:?}");
+    format!("{run:?}")
+}
+
+#[test]
+fn a_controller_that_goes_silent_holds_the_group_with_the_arm_and_the_reason() {
+    let _serial = serial();
+    let text = launch_with_r1("silent", &["--silent-from", "3.5"]);
+    assert!(
+        text.contains("r1") && text.contains("no state from the arm"),
+        "{text}"
+    );
+}
+
+#[test]
+fn motors_off_holds_the_group_with_the_arm_and_the_reason() {
+    let _serial = serial();
+    let text = launch_with_r1("motors", &["--motors-off-at", "3.5"]);
+    assert!(text.contains("r1") && text.contains("motors off"), "{text}");
 }
