@@ -294,7 +294,10 @@ impl Ctx {
         } else {
             0
         };
-        self.prev_prev_q = std::mem::replace(&mut self.prev_q, q.to_vec());
+        // Shift the command history without allocating: prev → prev_prev, q → prev.
+        std::mem::swap(&mut self.prev_prev_q, &mut self.prev_q);
+        self.prev_q.clear();
+        self.prev_q.extend_from_slice(q);
         self.publish_measured();
         if self.out.unencodable > 0 && self.group.fault().is_none() {
             let n = self.out.unencodable;

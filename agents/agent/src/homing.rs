@@ -12,6 +12,10 @@ pub(crate) const HOMING_SPEED: f64 = 0.1;
 /// Joints closer than this to `home` (rad or m) need no approach.
 pub(crate) const AT_HOME: f64 = 1e-3;
 
+/// How far outside a limit a measured joint may read (measurement noise) before the start is
+/// refused, rad (or m).
+const LIMIT_SLACK: f64 = 1e-5;
+
 /// Shortest approach, s.
 const MIN_DURATION: f64 = 0.5;
 
@@ -61,7 +65,7 @@ impl Homing {
                 continue;
             };
             let (lo, hi) = (joint.limits.lower, joint.limits.upper);
-            if !q.is_finite() || q < lo || q > hi {
+            if !q.is_finite() || q < lo - LIMIT_SLACK || q > hi + LIMIT_SLACK {
                 return Err(OutsideLimits {
                     joint: j + 1,
                     value: q,
