@@ -245,6 +245,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         last_status_sent: Instant::now(),
         jac: nalgebra::Matrix6xX::zeros(dof),
         homing: None,
+        resumed_at: 0,
         cell,
     };
     ctx.out.calibration(&calibration);

@@ -309,8 +309,13 @@ pub(crate) fn run(
             return Exit::Ended(ctx.group.outcome());
         }
         let w = next;
-        if ctx.start_at.is_some() && unix_nanos() > w + period_ns {
+        let now = unix_nanos();
+        if ctx.start_at.is_some() && now > w + period_ns {
             ctx.missed += 1;
+        }
+        if ctx.start_at.is_some() && now > w + 2 * period_ns {
+            // This loop could not run: what peers did not send meanwhile is not their silence.
+            ctx.resumed_at = now;
         }
         let t0 = Instant::now();
         if let Some(exit) = tick(ctx, role, w, settings) {
@@ -336,6 +341,7 @@ pub(crate) fn run(
             let skipped = (now - next) / period_ns;
             if ctx.start_at.is_some_and(|s| next >= s) {
                 ctx.missed += skipped;
+                ctx.resumed_at = now;
             }
             next += skipped * period_ns;
         }

@@ -129,6 +129,10 @@ pub(crate) struct Ctx {
     pub jac: nalgebra::Matrix6xX<f64>,
     /// The approach to `home` of an arm found elsewhere at start-up, while it lasts.
     pub homing: Option<crate::homing::Homing>,
+    /// When this agent's own loop last resumed from a stall (a tick more than two periods
+    /// late), ns since the epoch: peers' silence is measured from then, so a stall of this
+    /// process (or of the whole machine) is not blamed on a leader or a peer.
+    pub resumed_at: u64,
 }
 
 impl Ctx {
@@ -306,6 +310,13 @@ impl Ctx {
                 format!("{n} outgoing message(s) could not be encoded"),
             );
         }
+    }
+
+    /// Within `deadline` periods after this agent's own loop resumed from a stall.
+    pub fn in_stall_grace(&self, now: u64) -> bool {
+        now < self
+            .resumed_at
+            .saturating_add(u64::from(self.deadline) * self.period_ns)
     }
 
     /// Whether arm `i` is gone or faulted.

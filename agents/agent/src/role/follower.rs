@@ -260,7 +260,10 @@ impl Follower {
             self.planned.at(w)
         };
         let Some(ls) = sample else {
-            self.starved += 1;
+            // The leader's silence counts, not this loop's own stall.
+            if !ctx.in_stall_grace(unix_nanos()) {
+                self.starved += 1;
+            }
             if self.starved > ctx.deadline {
                 let reason = format!(
                     "no pose from leader {} for {} periods",
@@ -290,6 +293,9 @@ impl Follower {
                 let limit = f64::from(ctx.deadline) * ctx.period;
                 match self.measured_at(w) {
                     Some((p, age)) if (-limit..=limit).contains(&age) => p,
+                    // Just after this loop's own stall the newest measurement may be old:
+                    // the leader's planned pose stands in until a fresh one arrives.
+                    _ if ctx.in_stall_grace(unix_nanos()) => ls.pose,
                     _ => {
                         ctx.raise(
                             FaultCode::StaleLeader,

@@ -218,7 +218,8 @@ impl Master {
                     .joints_seen
                     .get(i)
                     .map_or(0, |t| t.load(Ordering::Relaxed));
-                seen == 0 || seconds_between(seen, now) > limit
+                // Silence is measured from this loop's own last stall, if later.
+                seen == 0 || seconds_between(seen.max(ctx.resumed_at), now) > limit
             });
         if let Some(i) = stale {
             let reason = format!(
