@@ -281,6 +281,26 @@ impl Ctx {
         })
     }
 
+    /// [`Ctx::solve`], with a violation raised as this arm's fault, and the time since
+    /// `started` (the coupling law included) recorded as the period's solve time on success.
+    pub fn solve_or_raise(
+        &mut self,
+        tcp: &Isometry3<f64>,
+        t: f64,
+        started: std::time::Instant,
+    ) -> Option<Solved> {
+        match self.solve(tcp, t) {
+            Ok(s) => {
+                self.stats.solve.push(started.elapsed().as_secs_f64() * 1e6);
+                Some(s)
+            }
+            Err(f) => {
+                self.raise_fault(f);
+                None
+            }
+        }
+    }
+
     /// Commands the driver for execution time `w`, then publishes what it measures. `solved`:
     /// the command came from this period's IK (it counts towards the acceleration check).
     pub fn apply(&mut self, q: &[f64], w: u64, solved: bool) {

@@ -309,16 +309,9 @@ impl Follower {
         let Some(target) = self.derive(ctx, &leader_tcp, t) else {
             return (ctx.prev_q.clone(), false);
         };
-        let solved = match ctx.solve(&target, t) {
-            Ok(s) => s,
-            Err(f) => {
-                ctx.raise_fault(f);
-                return (ctx.prev_q.clone(), false);
-            }
+        let Some(solved) = ctx.solve_or_raise(&target, t, solve_started) else {
+            return (ctx.prev_q.clone(), false);
         };
-        ctx.stats
-            .solve
-            .push(solve_started.elapsed().as_secs_f64() * 1e6);
         if self.track == Track::Measured {
             // Near a speed limit while following a measured (pushed) leader: ask the group to
             // slow down (the slowest arm sets the speed).

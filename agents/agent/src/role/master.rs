@@ -189,16 +189,9 @@ impl Master {
         }
         let solve_started = Instant::now();
         let (tcp, _) = Self::tcp(ctx, t);
-        let q = match ctx.solve(&tcp, t) {
-            Ok(s) => s.q,
-            Err(f) => {
-                ctx.raise_fault(f);
-                return (ctx.prev_q.clone(), false);
-            }
+        let Some(q) = ctx.solve_or_raise(&tcp, t, solve_started).map(|s| s.q) else {
+            return (ctx.prev_q.clone(), false);
         };
-        ctx.stats
-            .solve
-            .push(solve_started.elapsed().as_secs_f64() * 1e6);
         apply_disturbance(ctx, &tcp, &q);
         (q, true)
     }
