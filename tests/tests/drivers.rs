@@ -85,6 +85,21 @@ fn emulators_with(
         .collect()
 }
 
+/// `armada launch` of the cell at `path` into `out` beside it, cut at `until` s if given.
+fn launch(path: &std::path::Path, until: Option<&str>) -> (armada_e2e::Output, PathBuf) {
+    let out = path.with_file_name("out");
+    let mut args = vec![
+        "launch",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    if let Some(u) = until {
+        args.extend(["--until", u]);
+    }
+    (run_armada(&args, T).unwrap(), out)
+}
+
 #[test]
 fn paper_circle_runs_on_two_egm_controllers_and_one_away_from_home_approaches_it() {
     let _serial = serial();
@@ -97,19 +112,7 @@ fn paper_circle_runs_on_two_egm_controllers_and_one_away_from_home_approaches_it
         }
         d
     });
-    let out = path.with_file_name("out");
-    let run = run_armada(
-        &[
-            "launch",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--until",
-            "2.0",
-        ],
-        T,
-    )
-    .unwrap();
+    let (run, out) = launch(&path, Some("2.0"));
     assert_eq!(run.code(), Some(0), "{run:?}");
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
@@ -143,17 +146,7 @@ fn a_robot_outside_its_joint_limits_refuses_the_start() {
         }
         d
     });
-    let out = path.with_file_name("out");
-    let run = run_armada(
-        &[
-            "launch",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        T,
-    )
-    .unwrap();
+    let (run, _) = launch(&path, None);
     assert_ne!(run.code(), Some(0), "{run:?}");
     let text = format!("{run:?}");
     assert!(
@@ -175,19 +168,7 @@ fn launch_with_r1(name: &str, fault: &[&str]) -> String {
         |_| vec![0.0; 6],
         |i| if i == 1 { fault.clone() } else { Vec::new() },
     );
-    let out = path.with_file_name("out");
-    let run = run_armada(
-        &[
-            "launch",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--until",
-            "3.0",
-        ],
-        T,
-    )
-    .unwrap();
+    let (run, _) = launch(&path, Some("3.0"));
     for mut s in sims {
         s.kill();
     }
