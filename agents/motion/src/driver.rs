@@ -4,9 +4,9 @@
 //!
 //! ```toml
 //! driver = { kind = "sim", bandwidth_hz = 25.0, damping = 1.0, delay = 0.001, noise = 1e-6, seed = 7 }
-//! driver = { kind = "egm", listen = "0.0.0.0:6511", timeout = 0.05 }
+//! driver = { kind = "egm", listen = "0.0.0.0:6511", timeout = 0.05, delay = 0.02, stop_hold = 0.2 }
 //! driver = { kind = "rtde", host = "192.168.0.10", rtde_port = 30004, script_port = 30002,
-//!            lookahead = 0.1, gain = 300, frequency = 500 }
+//!            lookahead = 0.1, gain = 300, frequency = 500, delay = 0.05, timeout = 0.05 }
 //! ```
 //!
 //! Without a table an arm is simulated with [`SimSpec::default`].
@@ -81,6 +81,12 @@ pub struct EgmSpec {
     /// How long without a message from the controller before the arm faults, s (> 0); `None`
     /// leaves it to the driver.
     pub timeout: Option<f64>,
+    /// The robot's command-to-motion delay (EGM's filter and the drives), s (≥ 0): the agent
+    /// commands this much ahead. `None` leaves it to the driver's default.
+    pub delay: Option<f64>,
+    /// How long the driver keeps answering with the stop position after a stop, s (> 0);
+    /// `None` leaves it to the driver.
+    pub stop_hold: Option<f64>,
 }
 
 /// Settings of a Universal Robots RTDE connection.
@@ -98,6 +104,12 @@ pub struct RtdeSpec {
     pub gain: f64,
     /// RTDE update rate, Hz, in (0, 500] (default 500).
     pub frequency: f64,
+    /// The robot's command-to-motion delay (`servoj`'s look-ahead and gain), s (≥ 0): the
+    /// agent commands this much ahead. `None` leaves it to the driver's default.
+    pub delay: Option<f64>,
+    /// How long without a state from the controller before the arm faults, s (> 0); `None`
+    /// leaves it to the driver.
+    pub timeout: Option<f64>,
 }
 
 /// The `driver` table as written.
@@ -114,6 +126,8 @@ pub(crate) enum DriverFile {
     Egm {
         listen: String,
         timeout: Option<f64>,
+        delay: Option<f64>,
+        stop_hold: Option<f64>,
     },
     Rtde {
         host: String,
@@ -122,6 +136,8 @@ pub(crate) enum DriverFile {
         lookahead: Option<f64>,
         gain: Option<f64>,
         frequency: Option<f64>,
+        delay: Option<f64>,
+        timeout: Option<f64>,
     },
 }
 
@@ -148,7 +164,12 @@ impl DriverFile {
                     seed: seed.unwrap_or(d.seed),
                 })
             }
-            DriverFile::Egm { listen, timeout } => {
+            DriverFile::Egm {
+                listen,
+                timeout,
+                delay,
+                stop_hold,
+            } => {
                 let addr: SocketAddr = listen.trim().parse().map_err(|e| {
                     (
                         "listen",
@@ -164,6 +185,8 @@ impl DriverFile {
                 DriverSpec::Egm(EgmSpec {
                     listen: addr,
                     timeout: timeout.map(|t| positive("timeout", t)).transpose()?,
+                    delay: delay.map(|d| delay_within(d)).transpose()?,
+                    stop_hold: stop_hold.map(|t| positive("stop_hold", t)).transpose()?,
                 })
             }
             DriverFile::Rtde {
@@ -173,6 +196,8 @@ impl DriverFile {
                 lookahead,
                 gain,
                 frequency,
+                delay,
+                timeout,
             } => {
                 if let Err(why) = check_host(host) {
                     return Err(("host", format!("`{host}`: {why}")));
@@ -205,10 +230,20 @@ impl DriverFile {
                     lookahead,
                     gain,
                     frequency,
+                    delay: delay.map(|d| delay_within(d)).transpose()?,
+                    timeout: timeout.map(|t| positive("timeout", t)).transpose()?,
                 })
             }
         })
     }
+}
+
+/// Longest command-to-motion delay a driver may declare, s: a robot that lags more than this
+/// is not one to coordinate with others.
+pub const DELAY_MAX: f64 = 0.5;
+
+fn delay_within(d: f64) -> Result<f64, Rejected> {
+    within("delay", d, 0.0, DELAY_MAX, "s")
 }
 
 fn positive(key: &'static str, v: f64) -> Result<f64, Rejected> {

@@ -417,18 +417,22 @@ fn driver_tables_parse_with_their_defaults() {
         cell.arms[0].driver,
         DriverSpec::Egm(EgmSpec {
             listen: "0.0.0.0:6511".parse().unwrap(),
-            timeout: None
+            timeout: None,
+            delay: None,
+            stop_hold: None,
         })
     );
     let cell = with_driver(
         "egm-timeout",
-        r#"{ kind = "egm", listen = "[::1]:6512", timeout = 0.05 }"#,
+        r#"{ kind = "egm", listen = "[::1]:6512", timeout = 0.05, delay = 0.03, stop_hold = 0.5 }"#,
     )
     .unwrap();
     let DriverSpec::Egm(egm) = &cell.arms[0].driver else {
         panic!("{:?}", cell.arms[0].driver)
     };
     assert_eq!(egm.timeout, Some(0.05));
+    assert_eq!(egm.delay, Some(0.03));
+    assert_eq!(egm.stop_hold, Some(0.5));
     assert_eq!(egm.listen.port(), 6512);
 
     let cell = with_driver("rtde", r#"{ kind = "rtde", host = "192.168.0.10" }"#).unwrap();
@@ -440,12 +444,14 @@ fn driver_tables_parse_with_their_defaults() {
             script_port: 30002,
             lookahead: 0.1,
             gain: 300.0,
-            frequency: 500.0
+            frequency: 500.0,
+            delay: None,
+            timeout: None,
         })
     );
     let cell = with_driver(
         "rtde-full",
-        r#"{ kind = "rtde", host = "ur5e-left.lab", rtde_port = 40004, script_port = 40002, lookahead = 0.03, gain = 2000, frequency = 125 }"#,
+        r#"{ kind = "rtde", host = "ur5e-left.lab", rtde_port = 40004, script_port = 40002, lookahead = 0.03, gain = 2000, frequency = 125, delay = 0.04, timeout = 0.1 }"#,
     )
     .unwrap();
     assert_eq!(
@@ -456,7 +462,9 @@ fn driver_tables_parse_with_their_defaults() {
             script_port: 40002,
             lookahead: 0.03,
             gain: 2000.0,
-            frequency: 125.0
+            frequency: 125.0,
+            delay: Some(0.04),
+            timeout: Some(0.1),
         })
     );
 }
@@ -556,6 +564,24 @@ fn driver_values_are_checked_with_file_line_and_key() {
             "timeout-zero",
             r#"{ kind = "egm", listen = "0.0.0.0:6511", timeout = 0.0 }"#,
             "timeout",
+            "positive",
+        ),
+        (
+            "delay-negative",
+            r#"{ kind = "egm", listen = "0.0.0.0:6511", delay = -0.01 }"#,
+            "delay",
+            "[0, 0.5]",
+        ),
+        (
+            "delay-long",
+            r#"{ kind = "rtde", host = "h", delay = 2.0 }"#,
+            "delay",
+            "[0, 0.5]",
+        ),
+        (
+            "stop-hold-zero",
+            r#"{ kind = "egm", listen = "0.0.0.0:6511", stop_hold = 0 }"#,
+            "stop_hold",
             "positive",
         ),
         (

@@ -117,6 +117,13 @@ pub trait ArmDriver: Send {
     fn delay(&self) -> f64 {
         0.0
     }
+    /// How far past the present the driver samples its stamped commands, s: a driver on its
+    /// controller's cycle answers each robot message with the commands for the robot's next
+    /// cycle (EGM: one cycle; RTDE: one update period), so the newest command must be stamped
+    /// at least this far ahead. The simulated servo steps at each command: 0.
+    fn horizon(&self) -> f64 {
+        0.0
+    }
     /// An external displacement of the joints (a push, a jog) on top of what is commanded; the
     /// simulated driver adds it to its physical position. Real arms ignore it.
     fn set_external_offset(&mut self, _offset: &[f64]) {}
@@ -144,6 +151,12 @@ pub fn open(
             let mut cfg = egm::EgmConfig::new(e.listen, home.len());
             if let Some(t) = e.timeout {
                 cfg.timeout = t;
+            }
+            if let Some(d) = e.delay {
+                cfg.delay = d;
+            }
+            if let Some(h) = e.stop_hold {
+                cfg.stop_hold = h;
             }
             Ok(Box::new(egm::EgmDriver::bind(cfg)?))
         }

@@ -328,6 +328,11 @@ impl ArmDriver for EgmDriver {
     fn delay(&self) -> f64 {
         self.cfg.delay
     }
+
+    /// One robot cycle: each correction is the plan at the robot's next cycle.
+    fn horizon(&self) -> f64 {
+        self.cycle()
+    }
 }
 
 impl Drop for EgmDriver {
