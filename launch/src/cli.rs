@@ -85,8 +85,9 @@ pub struct EgmSimArgs {
     /// Send-time jitter, ± s.
     #[arg(long, default_value_t = 0.0)]
     pub jitter: f64,
-    /// Extra delay before a correction takes effect, s.
-    #[arg(long, default_value_t = 0.0)]
+    /// The robot's command-to-motion delay (EGM's filter and the drives), s; the EGM
+    /// driver's default declared delay unless given.
+    #[arg(long, default_value_t = armada_agent::drivers::egm::DEFAULT_DELAY)]
     pub delay: f64,
     /// Go silent this many seconds after start (the robot keeps its state).
     #[arg(long, value_name = "S")]

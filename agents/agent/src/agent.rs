@@ -186,9 +186,11 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         .collect::<Result<Vec<_>, _>>()?;
 
     let mut role = match &cell.arms[me].role {
-        CellRole::Master { .. } => {
-            Role::Master(Master::new(expected, joints_seen, inbox.tx.clone()))
-        }
+        CellRole::Master { .. } => Role::Master(Box::new(Master::new(
+            expected,
+            joints_seen,
+            inbox.tx.clone(),
+        ))),
         CellRole::Slave { leader, track, .. } => {
             Role::Follower(Box::new(Follower::new(*leader, *track)))
         }
@@ -205,6 +207,19 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
             ),
         };
     let period = cell.period;
+    let period_ns = ((period * 1e9).round() as u64).max(1);
+    let lead_of = |i: usize| {
+        u64::from(drivers::declared_timing(&cell.arms[i].driver).lead_periods(period)) * period_ns
+    };
+    let lead_ns = lead_of(me);
+    let lead_max_ns = (0..n).map(lead_of).max().unwrap_or(0);
+    let delay_ns = (driver.delay().max(0.0) * 1e9).round() as u64;
+    tracing::info!(
+        lead_ms = lead_ns as f64 * 1e-6,
+        delay_ms = delay_ns as f64 * 1e-6,
+        cell_lead_ms = lead_max_ns as f64 * 1e-6,
+        "commanding ahead by the driver's delay"
+    );
     let timing = cfg.timing.as_ref().map(|p| {
         let seconds = plan.times.last().copied().unwrap_or(0.0) + plan.approach + 10.0;
         let master = matches!(role, Role::Master(_));
@@ -217,7 +232,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         plan,
         setup,
         period,
-        period_ns: ((period * 1e9).round() as u64).max(1),
+        period_ns,
         preview: if cfg.follow_latest { 0 } else { cell.preview },
         deadline: cell.deadline,
         out,
@@ -246,6 +261,10 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         jac: nalgebra::Matrix6xX::zeros(dof),
         homing: None,
         resumed_at: 0,
+        lead_ns,
+        lead_max_ns,
+        delay_ns,
+        history: std::collections::VecDeque::with_capacity(crate::ctx::HISTORY),
         cell,
     };
     ctx.out.calibration(&calibration);

@@ -20,7 +20,7 @@ use crate::wiring::Answers;
 /// What this agent does in the group.
 pub(crate) enum Role {
     /// Runs the group's time law and publishes the planned path.
-    Master(Master),
+    Master(Box<Master>),
     /// Derives its path from its leader's.
     Follower(Box<Follower>),
 }
@@ -308,12 +308,14 @@ pub(crate) fn run(
         if ctx.shutdown {
             return Exit::Ended(ctx.group.outcome());
         }
-        let w = next;
+        // The period's execution time: the loop's time plus this arm's lead (its driver
+        // needs its commands that far ahead).
+        let w = next + ctx.lead_ns;
         let now = unix_nanos();
-        if ctx.start_at.is_some() && now > w + period_ns {
+        if ctx.start_at.is_some() && now > next + period_ns {
             ctx.missed += 1;
         }
-        if ctx.start_at.is_some() && now > w + 2 * period_ns {
+        if ctx.start_at.is_some() && now > next + 2 * period_ns {
             // This loop could not run: what peers did not send meanwhile is not their silence.
             ctx.resumed_at = now;
         }
@@ -325,21 +327,22 @@ pub(crate) fn run(
             ctx.stats.compute.push(t0.elapsed().as_secs_f64() * 1e6);
         }
 
-        // The next tick: on the group's grid once a start is known.
-        next = match ctx.start_at {
-            Some(s) if w + period_ns >= s => {
-                let from = (w + 1).max(s);
+        // The next tick: on the group's grid once a start is known (the loop's grid is the
+        // group's shifted by this arm's lead, a whole number of periods).
+        next = match ctx.start_at.map(|s| s.saturating_sub(ctx.lead_ns)) {
+            Some(s) if next + period_ns >= s => {
+                let from = (next + 1).max(s);
                 s + (from - s).div_ceil(period_ns) * period_ns
             }
-            Some(s) if w + period_ns < s && w + 2 * period_ns > s => s,
-            _ => w + period_ns,
+            Some(s) if next + period_ns < s && next + 2 * period_ns > s => s,
+            _ => next + period_ns,
         };
         let now = unix_nanos();
         if next + 10 * period_ns < now {
             // Far behind (the process was stopped): skip ahead instead of bursting. Only
             // periods of the run count as missed (not waiting for the start).
             let skipped = (now - next) / period_ns;
-            if ctx.start_at.is_some_and(|s| next >= s) {
+            if ctx.start_at.is_some_and(|s| next + ctx.lead_ns >= s) {
                 ctx.missed += skipped;
                 ctx.resumed_at = now;
             }

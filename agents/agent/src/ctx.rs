@@ -133,7 +133,21 @@ pub(crate) struct Ctx {
     /// late), ns since the epoch: peers' silence is measured from then, so a stall of this
     /// process (or of the whole machine) is not blamed on a leader or a peer.
     pub resumed_at: u64,
+    /// How far this arm's execution times run ahead of its loop's time, ns (whole periods;
+    /// [`Timing::lead_periods`](crate::drivers::Timing::lead_periods)).
+    pub lead_ns: u64,
+    /// The largest lead of any arm in the cell, ns: the master publishes this much further
+    /// ahead, and a rate change takes effect after it.
+    pub lead_max_ns: u64,
+    /// This arm's command-to-motion delay, ns: each command is stamped this much before the
+    /// time its pose is for.
+    pub delay_ns: u64,
+    /// The execution times of the latest periods and their phases, oldest first.
+    pub history: std::collections::VecDeque<(u64, f64)>,
 }
+
+/// Periods of (execution time, phase) kept to give measured states their phase.
+pub(crate) const HISTORY: usize = 128;
 
 impl Ctx {
     /// This arm.
@@ -303,8 +317,18 @@ impl Ctx {
 
     /// Commands the driver for execution time `w`, then publishes what it measures. `solved`:
     /// the command came from this period's IK (it counts towards the acceleration check).
+    ///
+    /// The command is stamped the driver's delay before `w`, so that the arm is at `q` at `w`.
     pub fn apply(&mut self, q: &[f64], w: u64, solved: bool) {
-        if let Err(e) = self.driver.command(q, w) {
+        let phase = self.published_phase();
+        if self.history.back().is_some_and(|(last, _)| *last >= w) {
+            self.history.clear();
+        }
+        if self.history.len() >= HISTORY {
+            self.history.pop_front();
+        }
+        self.history.push_back((w, phase));
+        if let Err(e) = self.driver.command(q, w.saturating_sub(self.delay_ns)) {
             if self.group.fault().is_none() {
                 self.raise(FaultCode::Driver, e.to_string());
             }
@@ -329,6 +353,40 @@ impl Ctx {
                 FaultCode::Internal,
                 format!("{n} outgoing message(s) could not be encoded"),
             );
+        }
+    }
+
+    /// The phase this arm was to be at at wall time `stamp` (a measured state's time): linear
+    /// between the periods around it, the nearest end outside them.
+    pub fn phase_at(&self, stamp: u64) -> f64 {
+        let h = &self.history;
+        let (Some(first), Some(last)) = (h.front(), h.back()) else {
+            return self.published_phase();
+        };
+        if stamp <= first.0 {
+            return first.1;
+        }
+        if stamp >= last.0 {
+            return last.1;
+        }
+        let i = h.partition_point(|(w, _)| *w <= stamp);
+        let (w0, p0) = h[i - 1];
+        let (w1, p1) = h[i];
+        if w1 <= w0 || !p0.is_finite() || !p1.is_finite() {
+            return p1;
+        }
+        p0 + (p1 - p0) * (stamp - w0) as f64 / (w1 - w0) as f64
+    }
+
+    /// The earliest execution time a change of the group's time law may take effect from, ns:
+    /// every arm may already have commanded its driver up to its own lead past `now` (and a
+    /// period more for a follower computing ahead while the new samples travel). In a cell
+    /// that leads nowhere, that is now.
+    pub fn changeable_from(&self, now: u64) -> u64 {
+        if self.lead_max_ns == 0 {
+            now
+        } else {
+            now + self.lead_max_ns + self.period_ns
         }
     }
 

@@ -6,9 +6,13 @@
 /// Time a full stop from rate 1 (or a restart to it) takes, s.
 pub const BRAKE_TIME: f64 = 0.3;
 
-/// Phase rate as a function of wall time: linear ramp from `r0` to `r1`, then constant.
+/// Rate changes remembered: a change that takes effect in the future (after the commands
+/// already given to the arms) leaves the law before it as it was, for a few changes.
+const SEGMENTS: usize = 4;
+
+/// One piece of the law: from its anchor on, a linear ramp from `r0` to `r1`, then constant.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Schedule {
+struct Segment {
     /// Wall time of the anchor, s (any epoch, e.g. seconds since the start command).
     anchor_wall: f64,
     /// Phase at the anchor, s.
@@ -19,36 +23,10 @@ pub struct Schedule {
     r1: f64,
     /// Ramp duration, s.
     ramp: f64,
-    /// Time a full 0 ↔ 1 rate change takes, s.
-    full_ramp: f64,
 }
 
-impl Schedule {
-    /// Phase `phase0` at wall time `wall0`, running at rate 1; rate changes of 1 take
-    /// `full_ramp` seconds (changes scale in proportion).
-    pub fn new(wall0: f64, phase0: f64, full_ramp: f64) -> Schedule {
-        Schedule {
-            anchor_wall: wall0,
-            anchor_phase: phase0,
-            r0: 1.0,
-            r1: 1.0,
-            ramp: 0.0,
-            full_ramp: full_ramp.max(1e-6),
-        }
-    }
-
-    /// Phase `phase0` at wall time `wall0`, running at `rate` (clamped to [0, 1]).
-    pub fn with_rate(wall0: f64, phase0: f64, rate: f64, full_ramp: f64) -> Schedule {
-        let r = rate.clamp(0.0, 1.0);
-        Schedule {
-            r0: r,
-            r1: r,
-            ..Schedule::new(wall0, phase0, full_ramp)
-        }
-    }
-
-    /// The rate at wall time `w`.
-    pub fn rate(&self, w: f64) -> f64 {
+impl Segment {
+    fn rate(&self, w: f64) -> f64 {
         let s = (w - self.anchor_wall).max(0.0);
         if s >= self.ramp || self.ramp <= 0.0 {
             self.r1
@@ -57,8 +35,7 @@ impl Schedule {
         }
     }
 
-    /// The phase at wall time `w` (≥ the anchor).
-    pub fn phase(&self, w: f64) -> f64 {
+    fn phase(&self, w: f64) -> f64 {
         let s = (w - self.anchor_wall).max(0.0);
         if s >= self.ramp || self.ramp <= 0.0 {
             let ramp_part = if self.ramp > 0.0 {
@@ -73,27 +50,100 @@ impl Schedule {
             self.anchor_phase + 0.5 * (self.r0 + r) * s
         }
     }
+}
 
-    /// The rate being ramped to.
-    pub fn target_rate(&self) -> f64 {
-        self.r1
+/// Phase rate as a function of wall time: piecewise, each rate change a linear ramp from the
+/// rate at its time to the new one, then constant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    /// The newest pieces, oldest first; `len` of them are used.
+    segments: [Segment; SEGMENTS],
+    len: usize,
+    /// Time a full 0 ↔ 1 rate change takes, s.
+    full_ramp: f64,
+}
+
+impl Schedule {
+    /// Phase `phase0` at wall time `wall0`, running at rate 1; rate changes of 1 take
+    /// `full_ramp` seconds (changes scale in proportion).
+    pub fn new(wall0: f64, phase0: f64, full_ramp: f64) -> Schedule {
+        Schedule::with_rate(wall0, phase0, 1.0, full_ramp)
     }
 
-    /// From wall time `w` on, ramp the rate to `rate` (clamped to [0, 1]).
+    /// Phase `phase0` at wall time `wall0`, running at `rate` (clamped to [0, 1]).
+    pub fn with_rate(wall0: f64, phase0: f64, rate: f64, full_ramp: f64) -> Schedule {
+        let r = rate.clamp(0.0, 1.0);
+        let first = Segment {
+            anchor_wall: wall0,
+            anchor_phase: phase0,
+            r0: r,
+            r1: r,
+            ramp: 0.0,
+        };
+        Schedule {
+            segments: [first; SEGMENTS],
+            len: 1,
+            full_ramp: full_ramp.max(1e-6),
+        }
+    }
+
+    /// The piece in force at wall time `w` (the oldest one before it).
+    fn at(&self, w: f64) -> &Segment {
+        self.segments[..self.len]
+            .iter()
+            .rev()
+            .find(|s| s.anchor_wall <= w)
+            .unwrap_or(&self.segments[0])
+    }
+
+    /// The rate at wall time `w`.
+    pub fn rate(&self, w: f64) -> f64 {
+        self.at(w).rate(w)
+    }
+
+    /// The phase at wall time `w` (≥ the first anchor).
+    pub fn phase(&self, w: f64) -> f64 {
+        self.at(w).phase(w)
+    }
+
+    /// The rate being ramped to (by the newest change).
+    pub fn target_rate(&self) -> f64 {
+        self.segments[self.len - 1].r1
+    }
+
+    /// From wall time `w` on, ramp the rate to `rate` (clamped to [0, 1]). Times before `w`
+    /// keep the law they had (`w` may be in the future), unless `w` is before an earlier
+    /// change, which it then replaces.
     pub fn set_rate(&mut self, w: f64, rate: f64) {
         let rate = rate.clamp(0.0, 1.0);
         let now_phase = self.phase(w);
         let now_rate = self.rate(w);
-        self.anchor_wall = w;
-        self.anchor_phase = now_phase;
-        self.r0 = now_rate;
-        self.r1 = rate;
-        self.ramp = (rate - now_rate).abs() * self.full_ramp;
+        let next = Segment {
+            anchor_wall: w,
+            anchor_phase: now_phase,
+            r0: now_rate,
+            r1: rate,
+            ramp: (rate - now_rate).abs() * self.full_ramp,
+        };
+        // Changes anchored at or after `w` are superseded.
+        while self.len > 1 && self.segments[self.len - 1].anchor_wall >= w {
+            self.len -= 1;
+        }
+        if self.segments[self.len - 1].anchor_wall >= w {
+            self.segments[0] = next;
+            return;
+        }
+        if self.len == SEGMENTS {
+            self.segments.copy_within(1.., 0);
+            self.len -= 1;
+        }
+        self.segments[self.len] = next;
+        self.len += 1;
     }
 
     /// Whether the rate is (and stays) zero from `w` on.
     pub fn stopped(&self, w: f64) -> bool {
-        self.r1 == 0.0 && self.rate(w) == 0.0
+        self.target_rate() == 0.0 && self.rate(w) == 0.0
     }
 }
 
@@ -125,6 +175,35 @@ mod tests {
         for k in 0..700 {
             let w = k as f64 * 0.01;
             let p = s.phase(w);
+            assert!(p >= last - 1e-12);
+            last = p;
+        }
+    }
+
+    #[test]
+    fn a_change_in_the_future_leaves_the_law_before_it_alone() {
+        let mut s = Schedule::new(0.0, 0.0, 0.4);
+        s.set_rate(2.0, 0.0);
+        // Before the change: still rate 1.
+        assert!((s.phase(1.5) - 1.5).abs() < 1e-12);
+        assert!((s.phase(2.0) - 2.0).abs() < 1e-12);
+        assert!((s.phase(2.4) - 2.2).abs() < 1e-12);
+        s.set_rate(2.2, 1.0);
+        assert!((s.phase(1.0) - 1.0).abs() < 1e-12);
+        assert!((s.phase(2.1) - s.at(2.1).phase(2.1)).abs() < 1e-15);
+        assert!(s.rate(2.1) < 1.0 && s.rate(2.1) > 0.5);
+        // A change before an earlier one replaces it.
+        s.set_rate(1.0, 0.0);
+        assert!((s.phase(0.5) - 0.5).abs() < 1e-12);
+        assert!((s.phase(3.0) - 1.2).abs() < 1e-12);
+        // More changes than remembered: the oldest pieces go, the newest stay exact.
+        for k in 0..10 {
+            s.set_rate(4.0 + k as f64, if k % 2 == 0 { 1.0 } else { 0.0 });
+        }
+        assert_eq!(s.len, SEGMENTS);
+        let mut last = f64::NEG_INFINITY;
+        for k in 0..400 {
+            let p = s.phase(10.0 + k as f64 * 0.01);
             assert!(p >= last - 1e-12);
             last = p;
         }

@@ -43,7 +43,9 @@ impl Ctx {
     /// tip to the TCP, without allocation), and the joints when their period is due.
     pub fn publish_measured(&mut self) {
         let m = self.driver.read();
-        let phase = self.published_phase();
+        // The phase of the time the state describes (the arm runs `delay` behind its
+        // commands, the loop `lead` ahead of its time).
+        let phase = self.phase_at(m.stamp);
         let arm = &self.cell.arms[self.me];
         if let Ok(tip) = arm.chain().jacobian_into(&m.positions, &mut self.jac) {
             let tcp = tip * arm.tool;

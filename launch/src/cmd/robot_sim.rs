@@ -48,7 +48,7 @@ fn egm(a: &crate::cli::EgmSimArgs) -> anyhow::Result<()> {
     cfg.cycle = check(a.cycle, "--cycle", 0.001, 0.1)?;
     cfg.loss = check(a.loss, "--loss", 0.0, 1.0)?;
     cfg.jitter = check(a.jitter, "--jitter", 0.0, 0.1)?;
-    cfg.extra_delay = check(a.delay, "--delay", 0.0, 1.0)?;
+    cfg.servo.delay = check(a.delay, "--delay", 0.0, 1.0)?;
     cfg.comm_timeout = check(a.comm_timeout, "--comm-timeout", 0.001, 3600.0)?;
     cfg.max_duration = check(a.seconds, "--seconds", 0.0, 86_400.0)?;
     cfg.silent_from = a.silent_from;

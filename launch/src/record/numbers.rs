@@ -3,12 +3,15 @@
 //! the decimated time series the figures draw.
 //!
 //! The error of a slave compares its **measured** TCP with its constraint applied to its
-//! leader's **measured** TCP of the same control period (same phase time), over the coordinated
-//! phase while it advances (after the group's start, phase ≥ 0). A phase that repeats on an
-//! arm's stream (a hold, the rest at the end) has no unique period and is left out. An arm's
-//! phase never goes back, so a repeat is a run of equal phases: each arm's samples pass
-//! through a one-sample look-ahead ([`Unique`]) and leader and slave samples of the same phase
-//! meet in two small waiting maps, pruned as each stream moves past them.
+//! leader's **measured** TCP **at the same instant**: each measured sample is stamped with the
+//! time it describes (arms on their own controllers' cycles measure at different instants), so
+//! the leader's pose is interpolated at the slave sample's time between the two leader samples
+//! around it. Only the coordinated phase while it advances counts (after the group's start,
+//! phase ≥ 0): a phase that repeats on the slave's stream (a hold, the rest at the end) is left
+//! out. An arm's phase never goes back, so a repeat is a run of equal phases: each arm's
+//! samples pass through a one-sample look-ahead ([`Unique`]); slave samples wait in a small map
+//! until the leader's stream has passed their time, and leader samples are pruned as the slave's
+//! stream moves past them.
 
 use std::collections::BTreeMap;
 
@@ -21,8 +24,12 @@ use nalgebra::Isometry3;
 /// Points kept per figure series (older points are thinned to every other one beyond it).
 const SERIES_POINTS: usize = 16_384;
 
-/// At most this many samples wait for their partner of the same phase; the oldest goes.
+/// At most this many samples wait for their partner; the oldest goes.
 const MAX_WAITING: usize = 100_000;
+
+/// Leader samples further apart than this are not interpolated between, ns (a gap in the
+/// leader's stream: a hold's repeated phase, lost messages).
+const MAX_GAP_NS: u64 = 50_000_000;
 
 /// At most this many hold/fault events are listed.
 const MAX_EVENTS: usize = 10_000;
@@ -194,13 +201,38 @@ fn constraint(
 struct Pair {
     slave: usize,
     leader: usize,
-    /// Unique leader samples waiting for the slave's, by phase key.
-    lead: BTreeMap<i64, Isometry3<f64>>,
-    /// Slave samples waiting for the leader's, by phase key.
-    mine: BTreeMap<i64, Sample>,
-    lead_done: Option<i64>,
-    mine_done: Option<i64>,
+    /// Leader samples, by the time they describe (ns).
+    lead: BTreeMap<u64, Isometry3<f64>>,
+    /// Slave samples waiting for the leader's stream to pass their time, by that time.
+    mine: BTreeMap<u64, Sample>,
     stats: Running,
+}
+
+impl Pair {
+    /// The leader's pose at `wall`, interpolated between its samples around it.
+    fn leader_at(&self, wall: u64) -> Option<Isometry3<f64>> {
+        let (ta, a) = self.lead.range(..=wall).next_back()?;
+        let (tb, b) = self.lead.range(wall..).next()?;
+        if tb - ta > MAX_GAP_NS {
+            return None;
+        }
+        if tb == ta {
+            return Some(*a);
+        }
+        let f = (wall - ta) as f64 / (tb - ta) as f64;
+        Some(a.lerp_slerp(b, f))
+    }
+
+    /// Leader samples no waiting or later slave sample can need: all before the one at or
+    /// before `wall`.
+    fn prune_lead(&mut self, wall: u64) {
+        let keep = self.lead.range(..=wall).next_back().map(|(t, _)| *t);
+        if let Some(keep) = keep {
+            while self.lead.first_key_value().is_some_and(|(t, _)| *t < keep) {
+                self.lead.pop_first();
+            }
+        }
+    }
 }
 
 /// The report's statistics and series, fed one message at a time.
@@ -234,8 +266,6 @@ impl Stats {
                     leader: *leader,
                     lead: BTreeMap::new(),
                     mine: BTreeMap::new(),
-                    lead_done: None,
-                    mine_done: None,
                     stats: Running::default(),
                 });
                 errors.push((arm.id.to_string(), Decimated::default()));
@@ -320,54 +350,58 @@ impl Stats {
 
     /// A sample of arm `i` leaves its look-ahead: pair it with its partners.
     fn settled(&mut self, i: usize, s: Sample, unique: bool) {
-        let key = phase_key(s.phase);
         let started = self.started.unwrap_or(u64::MAX);
         for k in 0..self.pairs.len() {
+            let mut hits = Vec::new();
             let pair = &mut self.pairs[k];
-            let mut hit = None;
             if pair.leader == i {
-                pair.lead_done = Some(key);
-                if unique {
-                    match pair.mine.remove(&key) {
-                        Some(m) => hit = Some((m, s.pose)),
-                        None => {
-                            pair.lead.insert(key, s.pose);
-                        }
+                pair.lead.insert(s.wall, s.pose);
+                // The slave samples the leader's stream has now passed.
+                while let Some(entry) = pair.mine.first_entry() {
+                    if *entry.key() > s.wall {
+                        break;
+                    }
+                    let mine = entry.remove();
+                    if let Some(lead) = pair.leader_at(mine.wall) {
+                        hits.push((mine, lead));
                     }
                 }
-                // A slave sample at or before the leader's newest phase can no longer match.
-                while pair.mine.first_key_value().is_some_and(|(k, _)| *k <= key) {
-                    pair.mine.pop_first();
+                if let Some((t, _)) = pair.mine.first_key_value() {
+                    let t = *t;
+                    pair.prune_lead(t);
+                } else if let Some((mine, _)) = hits.last() {
+                    pair.prune_lead(mine.wall);
                 }
-            }
-            if pair.slave == i {
-                pair.mine_done = Some(key);
-                if unique && s.phase >= 0.0 && s.wall >= started {
-                    match pair.lead.remove(&key) {
-                        Some(l) => hit = Some((s, l)),
-                        None if pair.lead_done.is_none_or(|d| key > d) => {
-                            pair.mine.insert(key, s);
-                        }
-                        None => {}
-                    }
-                }
-                while pair.lead.first_key_value().is_some_and(|(k, _)| *k <= key) {
+                if pair.lead.len() > MAX_WAITING {
                     pair.lead.pop_first();
                 }
             }
-            if pair.lead.len() > MAX_WAITING {
-                pair.lead.pop_first();
+            if pair.slave == i && unique && s.phase >= 0.0 && s.wall >= started {
+                let passed = pair
+                    .lead
+                    .last_key_value()
+                    .is_some_and(|(t, _)| *t >= s.wall);
+                if passed {
+                    if let Some(lead) = pair.leader_at(s.wall) {
+                        hits.push((s, lead));
+                    }
+                    if pair.mine.is_empty() {
+                        pair.prune_lead(s.wall);
+                    }
+                } else {
+                    pair.mine.insert(s.wall, s);
+                    if pair.mine.len() > MAX_WAITING {
+                        pair.mine.pop_first();
+                    }
+                }
             }
-            if pair.mine.len() > MAX_WAITING {
-                pair.mine.pop_first();
-            }
-            if let Some((mine, lead)) = hit {
+            for (mine, lead) in hits {
                 self.compare(k, &mine, &lead);
             }
         }
     }
 
-    /// One slave sample against its constraint on the leader's sample of the same period.
+    /// One slave sample against its constraint on the leader's pose at the same instant.
     fn compare(&mut self, k: usize, mine: &Sample, lead: &Isometry3<f64>) {
         let slave = self.pairs[k].slave;
         let Some(c) = constraint(&self.setup, self.scale, slave, lead, mine.phase) else {
@@ -432,5 +466,89 @@ impl Stats {
             },
             self.series,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use armada_agent::to_wire_pose;
+    use armada_protocol::{ArmId, GroupCommand, PoseSample, Stamp};
+    use nalgebra::Translation3;
+
+    const MS: u64 = 1_000_000;
+
+    fn received(message: Message) -> Received {
+        Received {
+            at: 0,
+            key: String::new(),
+            message,
+        }
+    }
+
+    fn measured(arm: &str, wall: u64, phase: f64, pose: &Isometry3<f64>) -> Received {
+        received(Message::PoseSample(PoseSample {
+            arm: ArmId::new(arm).unwrap(),
+            seq: 0,
+            stamp: Stamp {
+                unix_nanos: wall,
+                phase_time: phase,
+            },
+            pose: to_wire_pose(pose),
+            velocity: [0.0; 6],
+            source: PoseSource::Measured,
+        }))
+    }
+
+    /// Leader and slave measured on different clocks' cycles (4 ms and 5 ms, offset): the
+    /// slave holding its grasp exactly shows no error, because the leader is taken at the
+    /// slave's instants; pairing by nearest sample would show the leader's motion over up to
+    /// 2 ms.
+    #[test]
+    fn leader_and_slave_are_compared_at_the_same_instant() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cells/paper-carry.toml");
+        let cell = Cell::load(&path).unwrap();
+        let mut stats = Stats::new(&cell).unwrap();
+        let t0 = 1_000_000_000_000u64;
+        stats.record(
+            &cell,
+            &received(Message::GroupCommand(GroupCommand {
+                seq: 1,
+                issuer: "test".into(),
+                command: Command::Start { at_unix_nanos: t0 },
+            })),
+        );
+        let (leader, slave) = (&cell.arms[0], &cell.arms[1]);
+        let tcp0 = leader.tcp(&leader.home).unwrap();
+        // The leader moves 0.5 m/s along its base's x.
+        let leader_at = |wall: u64| {
+            let s = (wall - t0) as f64 * 1e-9;
+            Translation3::new(0.5 * s, 0.0, 0.0) * tcp0
+        };
+        let seconds = |wall: u64| (wall - t0) as f64 * 1e-9;
+        let setup = Setup::new(&cell).unwrap();
+        let scale = stats.scale;
+        let mut sent = 0;
+        for k in 0..200u64 {
+            let lw = t0 + MS + 4 * MS * k;
+            stats.record(&cell, &measured("r2", lw, seconds(lw), &leader_at(lw)));
+            let sw = t0 + 5 * MS * k;
+            let world = leader.base * leader_at(sw);
+            let u = setup.path.sample(seconds(sw), scale).progress;
+            let target = setup.constraint(1, &world, u).unwrap();
+            stats.record(
+                &cell,
+                &measured("r1", sw, seconds(sw), &(slave.base.inverse() * target)),
+            );
+            sent += 1;
+        }
+        let (report, _) = stats.finish(&cell);
+        let r1 = &report.slaves[0];
+        // All but the slave samples past the leader's last one are compared.
+        assert!(r1.samples > sent * 3 / 4, "{} of {sent}", r1.samples);
+        for c in 0..3 {
+            assert!(r1.max[c].abs() < 1e-6, "axis {c}: {} mm", r1.max[c]);
+        }
     }
 }

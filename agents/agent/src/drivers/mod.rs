@@ -129,6 +129,59 @@ pub trait ArmDriver: Send {
     fn set_external_offset(&mut self, _offset: &[f64]) {}
 }
 
+/// Extra margin of the lead over a driver's delay and horizon, s: the control loop's own
+/// lateness (a tick a millisecond late) must not leave a controller's cycle without a command.
+pub const LEAD_MARGIN: f64 = 0.002;
+
+/// A driver's timing as its cell table declares it: how long the arm takes to follow a
+/// command, and how far past the present the driver samples commands. Every agent knows every
+/// arm's timing from the cell file, so the master can publish its plan far enough ahead for
+/// the arm that needs it most.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Command-to-motion delay, s ([`ArmDriver::delay`]): each command is stamped this much
+    /// before the time its pose is for.
+    pub delay: f64,
+    /// Sampling horizon, s ([`ArmDriver::horizon`]); 0 for a driver that steps at each
+    /// command (the simulated servo).
+    pub horizon: f64,
+}
+
+impl Timing {
+    /// How many control periods of `period` s ahead of its loop's time an arm computes its
+    /// poses: enough that, after stamping each command `delay` early, the newest command is
+    /// still `horizon` past the present until the next period (plus [`LEAD_MARGIN`]). A
+    /// driver that steps at each command needs none: it is commanded `delay` in the past.
+    pub fn lead_periods(&self, period: f64) -> u32 {
+        if self.horizon <= 0.0 || period <= 0.0 {
+            return 0;
+        }
+        ((self.delay + self.horizon + period + LEAD_MARGIN) / period).ceil() as u32
+    }
+}
+
+/// The timing an arm's `driver` table declares (the drivers' defaults where it says nothing).
+pub fn declared_timing(spec: &armada_motion::driver::DriverSpec) -> Timing {
+    use armada_motion::driver::DriverSpec;
+    match spec {
+        DriverSpec::Sim(s) => Timing {
+            delay: s.delay,
+            horizon: 0.0,
+        },
+        DriverSpec::Egm(e) => Timing {
+            delay: e.delay.unwrap_or(egm::DEFAULT_DELAY),
+            horizon: egm::DEFAULT_CYCLE,
+        },
+        DriverSpec::Rtde(r) => Timing {
+            delay: r.delay.unwrap_or(RTDE_DEFAULT_DELAY),
+            horizon: 1.0 / r.frequency,
+        },
+    }
+}
+
+/// Default command-to-motion delay of a UR arm under `servoj`, s.
+const RTDE_DEFAULT_DELAY: f64 = 0.05;
+
 /// Opens the driver an arm's cell `driver` table asks for, at rest at `home` (the simulated
 /// servo) or bound to its controller (EGM: the agent listens for the controller's messages).
 pub fn open(

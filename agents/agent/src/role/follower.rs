@@ -153,12 +153,12 @@ impl Follower {
     /// How far ahead of its arrival a planned sample may be stamped, ns: the preview plus the
     /// deadline (the clock offset tolerated between hosts).
     fn planned_ahead(ctx: &Ctx) -> u64 {
-        u64::from(ctx.preview + ctx.deadline + 1) * ctx.period_ns
+        u64::from(ctx.preview + ctx.deadline + 1) * ctx.period_ns + ctx.lead_max_ns
     }
 
     /// How far ahead of its arrival a measured sample may be stamped, ns.
     fn measured_ahead(ctx: &Ctx) -> u64 {
-        u64::from(ctx.deadline) * ctx.period_ns
+        u64::from(ctx.deadline) * ctx.period_ns + ctx.lead_max_ns
     }
 
     /// A planned sample of the leader arrived.
@@ -218,7 +218,10 @@ impl Follower {
             let rate = self.planned.observed_rate();
             let mut s = Schedule::with_rate(0.0, ctx.phase, rate, BRAKE_TIME);
             s.set_rate(0.0, 0.0);
-            self.local_brake = Some((s, unix_nanos()));
+            // From the last period commanded on (the driver has it): the braking continues
+            // the motion without a step.
+            let origin = ctx.history.back().map_or_else(unix_nanos, |(w, _)| *w);
+            self.local_brake = Some((s, origin));
         }
     }
 
@@ -274,7 +277,10 @@ impl Follower {
             return (ctx.prev_q.clone(), false);
         };
         self.starved = 0;
-        ctx.stats.lead.push(seconds_between(ls.received, w) * 1e6);
+        // How long before this period's tick (the loop's time) the sample arrived.
+        ctx.stats
+            .lead
+            .push(seconds_between(ls.received, w.saturating_sub(ctx.lead_ns)) * 1e6);
         let t = ls.phase;
         ctx.phase = t;
         if ctx.group.begin_running() {
@@ -291,8 +297,10 @@ impl Follower {
             Track::Planned => ls.pose,
             Track::Measured => {
                 let limit = f64::from(ctx.deadline) * ctx.period;
+                // The measurement is extrapolated over this arm's lead as well.
+                let lead = ctx.lead_ns as f64 * 1e-9;
                 match self.measured_at(w) {
-                    Some((p, age)) if (-limit..=limit).contains(&age) => p,
+                    Some((p, age)) if (-limit..=limit + lead).contains(&age) => p,
                     // Just after this loop's own stall the newest measurement may be old:
                     // the leader's planned pose stands in until a fresh one arrives.
                     _ if ctx.in_stall_grace(unix_nanos()) => ls.pose,

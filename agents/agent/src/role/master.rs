@@ -84,19 +84,20 @@ impl Master {
         if let (Some(sched), Some(start)) = (self.schedule.as_mut(), ctx.start_at)
             && ctx.group.running()
         {
-            let now = unix_nanos();
-            sched.set_rate(seconds_between(start, now), s.factor);
-            self.republish_window(ctx, now);
+            let from = ctx.changeable_from(unix_nanos());
+            sched.set_rate(seconds_between(start, from), s.factor);
+            self.republish_window(ctx, from);
         }
     }
 
     /// A hold began: the group's time law brakes to rate 0 along the path, and the preview
-    /// window is published again so every follower brakes with it.
+    /// window is published again so every follower brakes with it. The braking begins after
+    /// the commands every arm may already have given its driver (the cell's largest lead).
     pub fn brake(&mut self, ctx: &mut Ctx) {
         if let (Some(s), Some(start)) = (self.schedule.as_mut(), ctx.start_at) {
-            let now = unix_nanos();
-            s.set_rate(seconds_between(start, now), 0.0);
-            self.republish_window(ctx, now);
+            let from = ctx.changeable_from(unix_nanos());
+            s.set_rate(seconds_between(start, from), 0.0);
+            self.republish_window(ctx, from);
         }
     }
 
@@ -108,9 +109,9 @@ impl Master {
             return false;
         }
         if let (Some(s), Some(start)) = (self.schedule.as_mut(), ctx.start_at) {
-            let now = unix_nanos();
-            s.set_rate(seconds_between(start, now), self.speed_cap);
-            self.republish_window(ctx, now);
+            let from = ctx.changeable_from(unix_nanos());
+            s.set_rate(seconds_between(start, from), self.speed_cap);
+            self.republish_window(ctx, from);
         }
         true
     }
@@ -124,15 +125,26 @@ impl Master {
         (s.pose, s.twist)
     }
 
-    /// (Re)publishes the planned samples for the next `preview` periods.
-    fn republish_window(&mut self, ctx: &mut Ctx, now: u64) {
-        let Some(start) = ctx.start_at else {
+    /// How many periods ahead of its execution time the master publishes: the preview, plus
+    /// the lead of the arm that runs furthest ahead of this one.
+    fn window(ctx: &Ctx) -> u64 {
+        let extra = ctx
+            .lead_max_ns
+            .saturating_sub(ctx.lead_ns)
+            .div_ceil(ctx.period_ns);
+        u64::from(ctx.preview) + extra
+    }
+
+    /// Republishes the planned samples already published from execution time `from` on (the
+    /// time law changed from there).
+    fn republish_window(&mut self, ctx: &mut Ctx, from: u64) {
+        let (Some(start), Some(until)) = (ctx.start_at, self.published_until) else {
             return;
         };
-        let k_now = now.saturating_sub(start) / ctx.period_ns;
-        for j in 1..=u64::from(ctx.preview) {
-            let w = start + (k_now + j) * ctx.period_ns;
+        let mut w = start + from.saturating_sub(start).div_ceil(ctx.period_ns) * ctx.period_ns;
+        while w <= until {
             self.publish_planned_at(ctx, w);
+            w += ctx.period_ns;
         }
     }
 
@@ -170,9 +182,9 @@ impl Master {
             ctx.publish_status(true);
         }
         ctx.phase = t;
-        // Publish every execution time up to `preview` periods ahead not yet published (the
-        // first tick publishes the whole window, so followers never start starved).
-        let ahead = w + u64::from(ctx.preview) * ctx.period_ns;
+        // Publish every execution time up to the window ahead not yet published (the first
+        // tick publishes the whole window, so followers never start starved).
+        let ahead = w + Self::window(ctx) * ctx.period_ns;
         let mut next = self
             .published_until
             .map_or(w, |p| (p + ctx.period_ns).max(w));

@@ -2,7 +2,6 @@
 //! for users without a robot. Every cycle it sends an `EgmRobot` to the sensor's address and
 //! drives a [`SimServo`] toward the newest `EgmSensor` correction it received.
 
-use std::collections::VecDeque;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -37,14 +36,15 @@ pub struct EgmEmulatorConfig {
     /// EGM cycle, s (`EGMActJoint \SampleRate`, 4 ms by default). The cycles keep to the wall
     /// clock: one the thread wakes more than a cycle late for is skipped (no message).
     pub cycle: f64,
-    /// The servo's dynamics.
+    /// The servo's dynamics; its `delay` is the robot's command-to-motion delay (EGM's
+    /// filter and the drives, modelled as a pure delay), by default the driver's declared
+    /// [`DEFAULT_DELAY`](super::DEFAULT_DELAY), so that a default cell against a default
+    /// emulator is aligned.
     pub servo: SimServoConfig,
     /// Fraction of datagrams lost, each direction independently (0..1).
     pub loss: f64,
     /// Each send happens up to this much before or after its cycle time, s (uniform).
     pub jitter: f64,
-    /// A received correction takes effect this much later, s.
-    pub extra_delay: f64,
     /// Stops sending from this time after start, s (the robot keeps its state).
     pub silent_from: Option<f64>,
     /// Motors go off at this time after start, s: the servo stops where it is, RAPID and EGM
@@ -67,10 +67,12 @@ impl EgmEmulatorConfig {
             bind: SocketAddr::from(([127, 0, 0, 1], 0)),
             start: start.to_vec(),
             cycle: 0.004,
-            servo: SimServoConfig::default(),
+            servo: SimServoConfig {
+                delay: super::DEFAULT_DELAY,
+                ..SimServoConfig::default()
+            },
             loss: 0.0,
             jitter: 0.0,
-            extra_delay: 0.0,
             silent_from: None,
             motors_off_at: None,
             comm_timeout: 1.0,
@@ -221,8 +223,6 @@ struct Controller {
     servo: SimServo,
     rng: ChaCha8Rng,
     target: Vec<f64>,
-    /// Received corrections waiting for `extra_delay`: (due, joints rad).
-    pending: VecDeque<(Instant, Vec<f64>)>,
     /// The newest correction's arrival; `None` until the sensor first answers (the timeout
     /// runs once EGM guides the robot).
     last_correction_at: Option<Instant>,
@@ -239,7 +239,6 @@ impl Controller {
             servo: SimServo::new(&cfg.start, cfg.servo.clone()),
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             target: cfg.start.clone(),
-            pending: VecDeque::new(),
             last_correction_at: None,
             motors: MotorStateType::On,
             rapid: RapidCtrlExecStateType::Running,
@@ -325,18 +324,12 @@ impl Controller {
                         .and_then(|p| p.joints.as_ref())
                         .map(|j| j.joints.iter().map(|d| d.to_radians()).collect())
                         .unwrap_or_default();
-                    let due = now + Duration::from_secs_f64(self.cfg.extra_delay.max(0.0));
-                    self.pending.push_back((due, joints));
+                    self.target = joints;
                     self.last_correction_at = Some(now);
                     o.corrections += 1;
                     o.last_correction = Some(sensor);
                 }
                 None => o.bad_corrections += 1,
-            }
-        }
-        while self.pending.front().is_some_and(|(due, _)| *due <= now) {
-            if let Some((_, q)) = self.pending.pop_front() {
-                self.target = q;
             }
         }
     }
