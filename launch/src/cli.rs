@@ -95,6 +95,10 @@ pub struct EgmSimArgs {
     /// Motors off this many seconds after start.
     #[arg(long, value_name = "S")]
     pub motors_off_at: Option<f64>,
+    /// Fraction of cycles after which a random datagram also goes to the sensor, from the
+    /// controller's address.
+    #[arg(long, default_value_t = 0.0)]
+    pub garbage: f64,
     /// End the EGM motion after this long without a correction (`EGMSetupUC \CommTimeout`), s.
     #[arg(long, default_value_t = 1.0)]
     pub comm_timeout: f64,

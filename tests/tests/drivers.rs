@@ -87,7 +87,16 @@ fn emulators_with(
 
 /// `armada launch` of the cell at `path` into `out` beside it, cut at `until` s if given.
 fn launch(path: &std::path::Path, until: Option<&str>) -> (armada_e2e::Output, PathBuf) {
-    let out = path.with_file_name("out");
+    launch_into(path, "out", until)
+}
+
+/// As [`launch`], into the directory `name` beside the cell.
+fn launch_into(
+    path: &std::path::Path,
+    name: &str,
+    until: Option<&str>,
+) -> (armada_e2e::Output, PathBuf) {
+    let out = path.with_file_name(name);
     let mut args = vec![
         "launch",
         path.to_str().unwrap(),
@@ -98,6 +107,43 @@ fn launch(path: &std::path::Path, until: Option<&str>) -> (armada_e2e::Output, P
         args.extend(["--until", u]);
     }
     (run_armada(&args, T).unwrap(), out)
+}
+
+/// The run's report.json.
+fn report(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
+}
+
+/// A slave's largest error per axis (x, y, z mm) in a report.
+fn max_error(report: &serde_json::Value, arm: &str) -> [f64; 3] {
+    let s = report["slaves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["arm"] == arm)
+        .unwrap();
+    [0, 1, 2].map(|c| s["max"][c].as_f64().unwrap())
+}
+
+/// `paper-circle` with both arms simulated, cut at `until`: the reference the driven runs are
+/// held to.
+fn all_sim(name: &str, until: &str) -> [f64; 3] {
+    let root = workspace_root();
+    let dir = std::env::temp_dir().join(format!("armada-egm-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("sim");
+    let cell = root.join("launch/cells/paper-circle.toml");
+    let args = [
+        "launch",
+        cell.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--until",
+        until,
+    ];
+    let run = run_armada(&args, T).unwrap();
+    assert_eq!(run.code(), Some(0), "{run:?}");
+    max_error(&report(&out), "r1")
 }
 
 #[test]
@@ -114,22 +160,93 @@ fn paper_circle_runs_on_two_egm_controllers_and_one_away_from_home_approaches_it
     });
     let (run, out) = launch(&path, Some("2.0"));
     assert_eq!(run.code(), Some(0), "{run:?}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    let r1 = report["slaves"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["arm"] == "r1")
-        .unwrap();
-    eprintln!("relative error of r1 on EGM (max mm): {}", r1["max"]);
-    for c in 0..3 {
-        let e = r1["max"][c].as_f64().unwrap().abs();
-        assert!(e < 5.0, "axis {c}: {e} mm relative error");
-    }
     for mut s in sims {
         s.kill();
     }
+    let egm = max_error(&report(&out), "r1");
+    let sim = all_sim("run", "2.0");
+    eprintln!("r1's largest error (mm): on EGM {egm:?}, simulated {sim:?}");
+    // The EGM robots lag 20 ms behind their corrections; commanded ahead by the driver's
+    // declared delay, they track as closely as simulated arms.
+    for c in 0..3 {
+        let d = (egm[c].abs() - sim[c].abs()).abs();
+        assert!(d <= 0.2, "axis {c}: EGM {} mm, sim {} mm", egm[c], sim[c]);
+    }
+}
+
+#[test]
+fn loss_jitter_and_random_datagrams_on_the_egm_links_are_survived_and_counted() {
+    let _serial = serial();
+    let (path, cell) = egm_cell("lossy");
+    // Every controller loses 5 % of the datagrams each way and sends ±1 ms off its cycle;
+    // r1's also sends a random datagram after 5 % of its cycles, and a stranger sends random
+    // datagrams to r1's port from elsewhere.
+    let sims = emulators_with(
+        &cell,
+        |_| vec![0.0; 6],
+        |i| {
+            let mut a: Vec<String> = ["--loss", "0.05", "--jitter", "0.001", "--seed"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            a.push(format!("{}", 40 + i));
+            if i == 1 {
+                a.extend(["--garbage".to_string(), "0.05".to_string()]);
+            }
+            a
+        },
+    );
+    let armada_motion::DriverSpec::Egm(r1) = &cell.arms[1].driver else {
+        panic!("r1 is not on EGM");
+    };
+    let target = r1.listen;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stranger = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+            let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+            let mut sent = 0u64;
+            // At most 60 s of one datagram every 10 ms.
+            for _ in 0..6000 {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    break;
+                }
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                let n = 1 + (x % 300) as usize;
+                let bytes: Vec<u8> = (0..n).map(|k| (x >> (k % 8 * 8)) as u8).collect();
+                if socket.send_to(&bytes, target).is_ok() {
+                    sent += 1;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            sent
+        })
+    };
+    let (run, out) = launch(&path, Some("2.0"));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let stranger_sent = stranger.join().unwrap();
+    for mut s in sims {
+        s.kill();
+    }
+    assert_eq!(run.code(), Some(0), "{run:?}");
+    let report = report(&out);
+    let bad = report["agents"]["r1"]["driver_bad_packets"]
+        .as_u64()
+        .unwrap();
+    eprintln!("r1's driver refused {bad} datagrams ({stranger_sent} from a stranger)");
+    assert!(
+        bad > stranger_sent / 2,
+        "{bad} refused, {stranger_sent} sent by the stranger alone"
+    );
+    assert_eq!(
+        report["agents"]["r2"]["driver_bad_packets"].as_u64(),
+        Some(0)
+    );
+    let e = max_error(&report, "r1");
+    assert!(e.iter().all(|v| v.abs() < 5.0), "{e:?} mm");
 }
 
 #[test]
@@ -158,9 +275,17 @@ fn a_robot_outside_its_joint_limits_refuses_the_start() {
     }
 }
 
-/// Launches the EGM cell with r1's controller misbehaving as `fault` says, and returns what the
-/// launcher printed; the launch must fail.
-fn launch_with_r1(name: &str, fault: &[&str]) -> String {
+/// What a launch with r1's controller misbehaving left: the launcher's output, the report, and
+/// the time the fault was injected (ns since the epoch, as the emulator printed it under `key`).
+struct Faulted {
+    text: String,
+    report: serde_json::Value,
+    injected: u64,
+}
+
+/// Launches the EGM cell with r1's controller misbehaving as `fault` says; the launch must
+/// fail.
+fn launch_with_r1(name: &str, fault: &[&str], key: &str) -> Faulted {
     let (path, cell) = egm_cell(name);
     let fault: Vec<String> = fault.iter().map(|s| s.to_string()).collect();
     let sims = emulators_with(
@@ -168,27 +293,69 @@ fn launch_with_r1(name: &str, fault: &[&str]) -> String {
         |_| vec![0.0; 6],
         |i| if i == 1 { fault.clone() } else { Vec::new() },
     );
-    let (run, _) = launch(&path, Some("3.0"));
+    let (run, out) = launch(&path, Some("3.0"));
+    let printed = sims[1].process().stdout();
     for mut s in sims {
         s.kill();
     }
     assert_ne!(run.code(), Some(0), "{run:?}");
-    format!("{run:?}")
+    let injected = printed
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find_map(|v| v[key].as_u64())
+        .unwrap_or_else(|| panic!("the emulator did not print {key}: {printed}"));
+    Faulted {
+        text: format!("{run:?}"),
+        report: report(&out),
+        injected,
+    }
+}
+
+/// Each arm's hold began within `bound` s of the injected fault.
+fn held_within(f: &Faulted, bound: f64) {
+    for arm in ["r1", "r2"] {
+        let held = f.report["agents"][arm]["first_hold_unix_nanos"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{arm} never held: {}", f.report["agents"]));
+        let after = (held as f64 - f.injected as f64) * 1e-9;
+        eprintln!("{arm} held {:.1} ms after the fault", after * 1e3);
+        assert!(
+            (0.0..=bound).contains(&after),
+            "{arm} held {after:.4} s after the fault, bound {bound} s"
+        );
+    }
 }
 
 #[test]
 fn a_controller_that_goes_silent_holds_the_group_with_the_arm_and_the_reason() {
     let _serial = serial();
-    let text = launch_with_r1("silent", &["--silent-from", "3.5"]);
-    assert!(
-        text.contains("r1") && text.contains("no state from the arm"),
-        "{text}"
+    let f = launch_with_r1(
+        "silent",
+        &["--silent-from", "3.5"],
+        "silent_since_unix_nanos",
     );
+    assert!(
+        f.text.contains("r1") && f.text.contains("no state from the arm"),
+        "{}",
+        f.text
+    );
+    // The driver's timeout (0.05 s) + 2 periods (0.005 s): the group holds within it.
+    held_within(&f, 0.05 + 2.0 * 0.005);
 }
 
 #[test]
 fn motors_off_holds_the_group_with_the_arm_and_the_reason() {
     let _serial = serial();
-    let text = launch_with_r1("motors", &["--motors-off-at", "3.5"]);
-    assert!(text.contains("r1") && text.contains("motors off"), "{text}");
+    let f = launch_with_r1(
+        "motors",
+        &["--motors-off-at", "3.5"],
+        "motors_off_since_unix_nanos",
+    );
+    assert!(
+        f.text.contains("r1") && f.text.contains("motors off"),
+        "{}",
+        f.text
+    );
+    // The next robot message says so: within a cycle and 2 periods.
+    held_within(&f, 0.004 + 2.0 * 0.005);
 }

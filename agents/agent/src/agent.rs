@@ -265,6 +265,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         lead_max_ns,
         delay_ns,
         history: std::collections::VecDeque::with_capacity(crate::ctx::HISTORY),
+        first_hold_at: None,
         cell,
     };
     ctx.out.calibration(&calibration);
@@ -324,6 +325,8 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         compute_us: ctx.stats.compute.summary(),
         solve_us: ctx.stats.solve.summary(),
         bad_packets: bad.load(Ordering::Relaxed),
+        driver_bad_packets: ctx.driver.bad_packets(),
+        first_hold_unix_nanos: ctx.first_hold_at,
         phase: ctx.phase,
     };
     let _ = session.close().wait();

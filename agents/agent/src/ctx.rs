@@ -144,6 +144,8 @@ pub(crate) struct Ctx {
     pub delay_ns: u64,
     /// The execution times of the latest periods and their phases, oldest first.
     pub history: std::collections::VecDeque<(u64, f64)>,
+    /// When this agent began its first hold, ns since the epoch.
+    pub first_hold_at: Option<u64>,
 }
 
 /// Periods of (execution time, phase) kept to give measured states their phase.
@@ -247,6 +249,8 @@ impl Ctx {
     }
 
     fn begin_hold(&mut self, h: HoldStart) {
+        self.first_hold_at
+            .get_or_insert_with(crate::clock::unix_nanos);
         // A group hold that turns local keeps the local request.
         self.pending_hold = Some(match self.pending_hold {
             Some(p) if p.local => p,

@@ -31,7 +31,7 @@ pub struct RunReport {
     pub ticks: u64,
     /// Periods whose tick started more than one period late.
     pub missed_periods: u64,
-    /// Age of the leader samples when used, µs: execution time minus the time each was
+    /// Age of the leader samples when used, µs: the tick's time minus the time each was
     /// received for planned samples (how early it arrived, positive = ahead), or receive time
     /// minus its stamp for measured samples.
     pub leader_sample_lead_us: Option<Summary>,
@@ -46,6 +46,14 @@ pub struct RunReport {
     pub solve_us: Option<Summary>,
     /// Packets that failed to decode or validate (counted and dropped).
     pub bad_packets: u64,
+    /// Packets the driver refused on its link to the controller (garbage, a second sender):
+    /// counted, never commanded.
+    #[serde(default)]
+    pub driver_bad_packets: u64,
+    /// When this agent began its first hold (its own fault or the group's), ns since the
+    /// Unix epoch.
+    #[serde(default)]
+    pub first_hold_unix_nanos: Option<u64>,
     /// Highest phase time reached, s.
     pub phase: f64,
 }

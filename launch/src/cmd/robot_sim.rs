@@ -53,6 +53,7 @@ fn egm(a: &crate::cli::EgmSimArgs) -> anyhow::Result<()> {
     cfg.max_duration = check(a.seconds, "--seconds", 0.0, 86_400.0)?;
     cfg.silent_from = a.silent_from;
     cfg.motors_off_at = a.motors_off_at;
+    cfg.garbage = check(a.garbage, "--garbage", 0.0, 1.0)?;
     cfg.seed = a.seed;
     let emu = EgmEmulator::start(cfg).context("starting the EGM emulator")?;
     println!(
@@ -61,13 +62,27 @@ fn egm(a: &crate::cli::EgmSimArgs) -> anyhow::Result<()> {
     );
     let interrupted = super::launch::ctrl_c_flag();
     let end = Instant::now() + Duration::from_secs_f64(a.seconds);
+    let (mut silent_told, mut motors_told) = (false, false);
     while Instant::now() < end && !interrupted.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(20));
+        // The injected faults, when they happen (tests time the group's reaction from them).
+        if let Some(at) = emu.silent_since().filter(|_| !silent_told) {
+            silent_told = true;
+            println!("{}", serde_json::json!({ "silent_since_unix_nanos": at }));
+        }
+        if let Some(at) = emu.motors_off_since().filter(|_| !motors_told) {
+            motors_told = true;
+            println!(
+                "{}",
+                serde_json::json!({ "motors_off_since_unix_nanos": at })
+            );
+        }
     }
     let summary = serde_json::json!({
         "robot_messages": emu.robot_messages(),
         "corrections": emu.corrections(),
         "bad_corrections": emu.bad_corrections(),
+        "garbage_sent": emu.garbage_sent(),
         "joints": emu.state().positions,
     });
     emu.stop();

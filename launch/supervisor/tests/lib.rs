@@ -46,6 +46,8 @@ fn report() -> RunReport {
             max: 30.0,
         }),
         bad_packets: 0,
+        driver_bad_packets: 3,
+        first_hold_unix_nanos: Some(1_700_000_000_123_456_789),
         phase: 2.5,
     }
 }

@@ -124,6 +124,10 @@ pub trait ArmDriver: Send {
     fn horizon(&self) -> f64 {
         0.0
     }
+    /// Packets refused on the link to the controller so far (garbage, a second sender).
+    fn bad_packets(&self) -> u64 {
+        0
+    }
     /// An external displacement of the joints (a push, a jog) on top of what is commanded; the
     /// simulated driver adds it to its physical position. Real arms ignore it.
     fn set_external_offset(&mut self, _offset: &[f64]) {}

@@ -329,6 +329,10 @@ impl ArmDriver for EgmDriver {
         self.cfg.delay
     }
 
+    fn bad_packets(&self) -> u64 {
+        EgmDriver::bad_packets(self)
+    }
+
     /// One robot cycle: each correction is the plan at the robot's next cycle.
     fn horizon(&self) -> f64 {
         self.cycle()

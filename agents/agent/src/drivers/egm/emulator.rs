@@ -50,6 +50,9 @@ pub struct EgmEmulatorConfig {
     /// Motors go off at this time after start, s: the servo stops where it is, RAPID and EGM
     /// stop, and the messages say so.
     pub motors_off_at: Option<f64>,
+    /// Fraction of cycles after which a random datagram (random length and bytes, not an
+    /// `EgmRobot`) also goes to the sensor from the controller's own address (0..1).
+    pub garbage: f64,
     /// No correction for this long ends the EGM motion (`EGMSetupUC \CommTimeout`), s,
     /// counted from the first correction.
     pub comm_timeout: f64,
@@ -75,6 +78,7 @@ impl EgmEmulatorConfig {
             jitter: 0.0,
             silent_from: None,
             motors_off_at: None,
+            garbage: 0.0,
             comm_timeout: 1.0,
             max_duration: 600.0,
             seed: 11,
@@ -90,7 +94,10 @@ struct Observed {
     corrections: u64,
     bad_corrections: u64,
     robot_messages: u64,
+    garbage_sent: u64,
     mci: MciStateType,
+    silent_since: Option<u64>,
+    motors_off_since: Option<u64>,
 }
 
 /// A running emulated controller. Dropping it (or [`stop`](Self::stop)) ends its thread.
@@ -134,7 +141,10 @@ impl EgmEmulator {
                 corrections: 0,
                 bad_corrections: 0,
                 robot_messages: 0,
+                garbage_sent: 0,
                 mci: MciStateType::Running,
+                silent_since: None,
+                motors_off_since: None,
             }),
             AtomicBool::new(false),
         ));
@@ -188,6 +198,22 @@ impl EgmEmulator {
     /// `EgmRobot` messages sent (lost ones not counted).
     pub fn robot_messages(&self) -> u64 {
         lock(&self.shared.0).robot_messages
+    }
+
+    /// Random datagrams sent (`garbage`).
+    pub fn garbage_sent(&self) -> u64 {
+        lock(&self.shared.0).garbage_sent
+    }
+
+    /// The cycle time of the first message not sent because of `silent_from`, ns since the
+    /// Unix epoch.
+    pub fn silent_since(&self) -> Option<u64> {
+        lock(&self.shared.0).silent_since
+    }
+
+    /// The cycle time the motors went off (`motors_off_at`), ns since the Unix epoch.
+    pub fn motors_off_since(&self) -> Option<u64> {
+        lock(&self.shared.0).motors_off_since
     }
 
     /// EGM's state as the emulator reports it.
@@ -281,18 +307,34 @@ impl Controller {
             self.receive(shared);
             self.step(nominal, k);
             let state = self.servo.read();
-            let send = self.cfg.silent_from.is_none_or(|t| nominal < t)
-                && !(self.cfg.loss > 0.0 && self.rng.random_bool(self.cfg.loss.min(1.0)));
+            let silent = self.cfg.silent_from.is_some_and(|t| nominal >= t);
+            let lost = self.cfg.loss > 0.0 && self.rng.random_bool(self.cfg.loss.min(1.0));
+            let send = !silent && !lost;
             if send {
                 let bytes = self.robot_message(nominal, &state);
                 if self.socket.send_to(&bytes, self.cfg.sensor).is_ok() {
                     lock(&shared.0).robot_messages += 1;
                 }
             }
+            if !silent && self.cfg.garbage > 0.0 && self.rng.random_bool(self.cfg.garbage.min(1.0))
             {
+                let n = self.rng.random_range(1..=600);
+                let bytes: Vec<u8> = (0..n).map(|_| self.rng.random()).collect();
+                if self.socket.send_to(&bytes, self.cfg.sensor).is_ok() {
+                    lock(&shared.0).garbage_sent += 1;
+                }
+            }
+            {
+                let at = add_seconds(self.start_unix, nominal);
                 let mut o = lock(&shared.0);
                 o.state = state;
                 o.mci = self.mci;
+                if silent {
+                    o.silent_since.get_or_insert(at);
+                }
+                if self.motors == MotorStateType::Off {
+                    o.motors_off_since.get_or_insert(at);
+                }
             }
             k += 1;
         }
