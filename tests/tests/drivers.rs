@@ -359,3 +359,95 @@ fn motors_off_holds_the_group_with_the_arm_and_the_reason() {
     // The next robot message says so: within a cycle and 2 periods.
     held_within(&f, 0.004 + 2.0 * 0.005);
 }
+
+/// The EGM emulator's fidelity: abb-robot-client's `EGM` class (the sensor side of a
+/// third-party EGM client, with its own `egm_pb2`) reads the emulated robot's state in degrees
+/// and drives it with its corrections.
+#[test]
+fn abb_robot_clients_egm_sensor_reads_and_drives_the_emulator() {
+    let Some(python) = armada_e2e::python_with("abb_robot_client.egm") else {
+        eprintln!(
+            "skipped: no Python with abb-robot-client (pip install abb-robot-client==0.4.0, \
+             or set ARMADA_PYTHON)"
+        );
+        return;
+    };
+    let _serial = serial();
+    let root = workspace_root();
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let start = [0.1, -0.2, 0.3, 0.0, 0.5, -0.1];
+    let joints = start.map(|q| q.to_string()).join(",");
+    let urdf = root.join("agents/robots/abb_irb2600_12_165.urdf");
+    let emu = Process::spawn(
+        "egm-python",
+        &[
+            "robot-sim",
+            "egm",
+            "--sensor",
+            &format!("127.0.0.1:{port}"),
+            "--urdf",
+            urdf.to_str().unwrap(),
+            &format!("--joints={joints}"),
+            "--seconds",
+            "6",
+            "--comm-timeout",
+            "10",
+        ],
+    )
+    .unwrap();
+    let step_deg = 5.0;
+    let out = std::process::Command::new(&python)
+        .arg(root.join("tests/scripts/abb_egm_sensor.py"))
+        .args(["--port", &port.to_string(), "--step", "5", "--seconds", "2.5"])
+        .output()
+        .unwrap();
+    let (code, printed) = emu.finish(Duration::from_secs(20));
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(code, Some(0), "{printed}");
+    let client: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    eprintln!("abb-robot-client saw: {client}");
+    let deg = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    // 2.5 s of 4 ms cycles.
+    assert!(client["states"].as_u64().unwrap() > 300, "{client}");
+    assert_eq!(client["motors_on"], true);
+    assert_eq!(client["rapid_running"], true);
+    assert_eq!(client["seqno_increasing"], true);
+    for (got, want) in deg(&client["first_deg"]).iter().zip(start) {
+        assert!((got - want.to_degrees()).abs() < 0.01, "{got}° vs {want} rad");
+    }
+    let last = deg(&client["last_deg"]);
+    assert!(
+        (last[0] - (start[0].to_degrees() + step_deg)).abs() < 0.2,
+        "joint 1 at {}°",
+        last[0]
+    );
+    // The emulator's own account, in rad: it followed the client's degrees.
+    let summary: serde_json::Value = printed
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find(|v| v.get("corrections").is_some())
+        .unwrap_or_else(|| panic!("no summary in {printed}"));
+    assert_eq!(summary["bad_corrections"], 0, "{summary}");
+    assert!(summary["corrections"].as_u64().unwrap() > 300, "{summary}");
+    let q1 = summary["joints"][0].as_f64().unwrap();
+    assert!(
+        (q1 - (start[0] + step_deg.to_radians())).abs() < 0.005,
+        "joint 1 at {q1} rad"
+    );
+}
