@@ -185,7 +185,7 @@ impl DriverFile {
                 DriverSpec::Egm(EgmSpec {
                     listen: addr,
                     timeout: timeout.map(|t| positive("timeout", t)).transpose()?,
-                    delay: delay.map(|d| delay_within(d)).transpose()?,
+                    delay: delay.map(delay_within).transpose()?,
                     stop_hold: stop_hold.map(|t| positive("stop_hold", t)).transpose()?,
                 })
             }
@@ -230,7 +230,7 @@ impl DriverFile {
                     lookahead,
                     gain,
                     frequency,
-                    delay: delay.map(|d| delay_within(d)).transpose()?,
+                    delay: delay.map(delay_within).transpose()?,
                     timeout: timeout.map(|t| positive("timeout", t)).transpose()?,
                 })
             }

@@ -5,6 +5,8 @@
 //!   otherwise.
 //! - [`egm::EgmDriver`] (`egm/`): an ABB arm over Externally Guided Motion, and
 //!   [`egm::EgmEmulator`], the controller's side for tests.
+//! - [`rtde::RtdeDriver`] (`rtde/`): a Universal Robots arm over RTDE with a `servoj` control
+//!   script, and [`rtde::RtdeEmulator`], the controller's side for tests.
 //!
 //! A driver owns the link to one arm. The agent talks to it in four verbs, in this order:
 //! [`connect`](ArmDriver::connect) (wait for the arm's first state), then every control period
@@ -14,11 +16,15 @@
 //! [`stop`](ArmDriver::stop). A driver that talks to a controller on its own cycle (ABB EGM at
 //! 4 ms, UR RTDE at 2 ms) samples the stamped commands it was given at that cycle's times.
 
+mod common;
 pub mod egm;
+mod plan;
+pub mod rtde;
 mod sim;
 
 use std::time::Duration;
 
+pub use plan::{MAX_COMMANDS, Plan};
 pub use sim::{SimServo, SimServoConfig};
 
 /// Measured joint state, stamped with the wall-clock time it describes.
@@ -76,6 +82,15 @@ pub enum DriverError {
         /// What to use instead.
         detail: &'static str,
     },
+    /// The controller refused what the driver asked for (a protocol version, a variable it
+    /// does not have or another client holds, an update rate above its own).
+    #[error("the controller refused {what}: {detail}")]
+    Refused {
+        /// What was asked for.
+        what: &'static str,
+        /// The controller's answer, or why the request cannot be met.
+        detail: String,
+    },
     /// The link to the controller failed (a socket error).
     #[error("link to the controller: {what}: {detail}")]
     Link {
@@ -130,7 +145,8 @@ pub trait ArmDriver: Send {
 }
 
 /// Opens the driver an arm's cell `driver` table asks for, at rest at `home` (the simulated
-/// servo) or bound to its controller (EGM: the agent listens for the controller's messages).
+/// servo) or bound to its controller (EGM: the agent listens for the controller's messages;
+/// RTDE: the driver connects to the controller in [`ArmDriver::connect`]).
 pub fn open(
     spec: &armada_motion::driver::DriverSpec,
     home: &[f64],
@@ -160,9 +176,24 @@ pub fn open(
             }
             Ok(Box::new(egm::EgmDriver::bind(cfg)?))
         }
-        DriverSpec::Rtde(_) => Err(DriverError::Unsupported {
-            kind: "rtde",
-            detail: "the UR RTDE driver is not wired yet; use kind = \"sim\" or \"egm\"",
-        }),
+        DriverSpec::Rtde(r) => {
+            if home.len() != rtde::DOF {
+                return Err(DriverError::WrongJointCount {
+                    expected: rtde::DOF,
+                    got: home.len(),
+                });
+            }
+            let mut cfg = rtde::RtdeConfig::new(&r.host);
+            cfg.rtde_port = r.rtde_port;
+            cfg.script_port = r.script_port;
+            cfg.frequency = r.frequency;
+            cfg.lookahead = r.lookahead;
+            cfg.gain = r.gain;
+            cfg.delay = r.delay.unwrap_or(rtde::servoj_lag(r.lookahead, r.gain));
+            if let Some(t) = r.timeout {
+                cfg.timeout = t;
+            }
+            Ok(Box::new(rtde::RtdeDriver::new(cfg)))
+        }
     }
 }

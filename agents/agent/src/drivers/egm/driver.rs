@@ -2,12 +2,13 @@
 
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use super::session::{EgmSession, MAX_DATAGRAM};
 use crate::clock::unix_nanos;
+use crate::drivers::common::{link, lock};
 use crate::drivers::{ArmDriver, DriverError, JointState};
 
 /// Default silence before the arm faults, s (the cell key `timeout`).
@@ -68,11 +69,6 @@ struct Shared {
     link_error: Mutex<Option<String>>,
 }
 
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    // A panic elsewhere while holding the lock leaves plain data behind; keep using it.
-    m.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 /// An ABB arm guided over EGM in joint mode.
 ///
 /// [`bind`](Self::bind) opens the UDP socket and starts a receive thread. For each `EgmRobot`
@@ -105,12 +101,6 @@ pub struct EgmDriver {
 impl EgmDriver {
     /// Binds `cfg.listen` and starts answering the controller.
     pub fn bind(cfg: EgmConfig) -> Result<EgmDriver, DriverError> {
-        let link = |what: &'static str| {
-            move |e: std::io::Error| DriverError::Link {
-                what,
-                detail: e.to_string(),
-            }
-        };
         let socket = UdpSocket::bind(cfg.listen).map_err(link("binding the EGM port"))?;
         socket
             .set_read_timeout(Some(POLL))

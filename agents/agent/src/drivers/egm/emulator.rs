@@ -5,7 +5,7 @@
 use std::collections::VecDeque;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -19,6 +19,7 @@ use super::proto::{
     RapidCtrlExecStateType,
 };
 use crate::clock::{add_seconds, unix_nanos};
+use crate::drivers::common::{link, lock};
 use crate::drivers::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 
 /// Convergence condition of the emulated `EGMActJoint \J1..\J6`, degrees: `mciConvergenceMet`
@@ -100,19 +101,9 @@ pub struct EgmEmulator {
     thread: Option<JoinHandle<()>>,
 }
 
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 impl EgmEmulator {
     /// Binds `cfg.bind` and starts the controller's cycle on its own thread.
     pub fn start(cfg: EgmEmulatorConfig) -> Result<EgmEmulator, DriverError> {
-        let link = |what: &'static str| {
-            move |e: std::io::Error| DriverError::Link {
-                what,
-                detail: e.to_string(),
-            }
-        };
         let socket = UdpSocket::bind(cfg.bind).map_err(link("binding the emulator's port"))?;
         socket
             .set_nonblocking(true)

@@ -17,11 +17,10 @@
 
 mod driver;
 mod emulator;
-mod plan;
 pub mod proto;
 mod session;
 
+pub use crate::drivers::plan::{MAX_COMMANDS, Plan};
 pub use driver::{DEFAULT_DELAY, DEFAULT_STOP_HOLD, DEFAULT_TIMEOUT, EgmConfig, EgmDriver};
 pub use emulator::{CONVERGENCE_DEG, EgmEmulator, EgmEmulatorConfig};
-pub use plan::{MAX_COMMANDS, Plan};
 pub use session::{DEFAULT_CYCLE, EgmSession, MAX_DATAGRAM, Rejected, RobotStatus};

@@ -7,13 +7,13 @@ use std::net::SocketAddr;
 
 use prost::Message;
 
-use super::plan::Plan;
 use super::proto::{
     EgmHeader, EgmJoints, EgmPlanned, EgmRobot, EgmSensor, EgmSpeedRef, MciStateType, MessageType,
     MotorStateType, RapidCtrlExecStateType,
 };
 use crate::clock::{add_seconds, seconds_between};
 use crate::drivers::JointState;
+use crate::drivers::plan::Plan;
 
 /// Largest `EgmRobot` datagram accepted, bytes. A full joint-mode message is a few hundred
 /// bytes; anything near an Ethernet frame is not from a controller.

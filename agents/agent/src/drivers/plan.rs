@@ -1,6 +1,7 @@
-//! The agent's stamped joint commands, as the EGM driver samples them at the robot's cycle
-//! times: linear interpolation between the two commands that bracket the sample time, the
-//! newest held past its stamp (never extrapolated), the oldest held before its stamp.
+//! The agent's stamped joint commands, as a driver on its controller's cycle (ABB EGM, UR RTDE)
+//! samples them at the robot's cycle times: linear interpolation between the two commands that
+//! bracket the sample time, the newest held past its stamp (never extrapolated), the oldest held
+//! before its stamp.
 
 use std::collections::VecDeque;
 
