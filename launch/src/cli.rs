@@ -62,6 +62,53 @@ pub struct RobotSimArgs {
 pub enum RobotSimKind {
     /// An ABB IRC5/OmniCore controller running EGM in joint mode (UDP, 4 ms cycle).
     Egm(EgmSimArgs),
+    /// A Universal Robots controller serving RTDE and armada's servoj program (TCP).
+    Rtde(RtdeSimArgs),
+}
+
+/// `armada robot-sim rtde`.
+#[derive(Debug, Args)]
+pub struct RtdeSimArgs {
+    /// The IP address both ports listen on (a loopback address such as 127.0.0.57 lets
+    /// several emulators use the standard ports).
+    #[arg(long, value_name = "IP", default_value = "127.0.0.1")]
+    pub listen: String,
+    /// The robot's URDF (its joint count: 6).
+    #[arg(long, value_name = "FILE")]
+    pub urdf: PathBuf,
+    /// The robot's joints at start, rad: q1,...,q6.
+    #[arg(long, value_name = "Q1,...", allow_hyphen_values = true)]
+    pub joints: String,
+    /// The RTDE port.
+    #[arg(long, default_value_t = 30004)]
+    pub rtde_port: u16,
+    /// The script port (the secondary interface).
+    #[arg(long, default_value_t = 30002)]
+    pub script_port: u16,
+    /// The controller's cycle rate, Hz (500 e-Series, 125 CB3).
+    #[arg(long, default_value_t = 500.0)]
+    pub frequency: f64,
+    /// The controller version it reports: major.minor.bugfix[.build] (5.x e-Series, 3.x CB3).
+    #[arg(long, default_value = "5.11.0")]
+    pub controller_version: String,
+    /// Cycle-time jitter, ± s.
+    #[arg(long, default_value_t = 0.0)]
+    pub jitter: f64,
+    /// Extra delay before an input package takes effect, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub delay: f64,
+    /// Go silent this many seconds after start (the robot keeps its state).
+    #[arg(long, value_name = "S")]
+    pub silent_from: Option<f64>,
+    /// A protective stop this many seconds after start.
+    #[arg(long, value_name = "S")]
+    pub protective_stop_at: Option<f64>,
+    /// Stop after this many seconds.
+    #[arg(long, default_value_t = 600.0)]
+    pub seconds: f64,
+    /// Seed of the jitter and noise generators.
+    #[arg(long, default_value_t = 11)]
+    pub seed: u64,
 }
 
 /// `armada robot-sim egm`.

@@ -210,3 +210,24 @@ pub fn serial() -> std::sync::MutexGuard<'static, ()> {
     static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
     SERIAL.lock().unwrap_or_else(|p| p.into_inner())
 }
+
+/// A Python interpreter that can `import module`: `$ARMADA_PYTHON` if set, else `python3`;
+/// `None` when neither can (the tests that need it then skip, saying how to install it).
+pub fn python_with(module: &str) -> Option<PathBuf> {
+    let candidates = std::env::var_os("ARMADA_PYTHON")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain(std::iter::once(PathBuf::from("python3")));
+    for python in candidates {
+        let imported = Command::new(&python)
+            .args(["-c", &format!("import {module}")])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if imported {
+            return Some(python);
+        }
+    }
+    None
+}

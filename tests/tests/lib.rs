@@ -10,4 +10,5 @@ mod drivers;
 mod hostile;
 mod launch;
 mod netns;
+mod rtde;
 mod security;

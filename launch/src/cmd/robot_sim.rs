@@ -6,6 +6,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use armada_agent::drivers::egm::{EgmEmulator, EgmEmulatorConfig};
+use armada_agent::drivers::rtde::proto::ControllerVersion;
+use armada_agent::drivers::rtde::{RtdeEmulator, RtdeEmulatorConfig};
 
 use super::parse;
 use crate::cli::{RobotSimArgs, RobotSimKind};
@@ -16,6 +18,7 @@ use crate::exit::input;
 pub fn run(args: &RobotSimArgs) -> anyhow::Result<()> {
     match &args.kind {
         RobotSimKind::Egm(a) => egm(a),
+        RobotSimKind::Rtde(a) => rtde(a),
     }
 }
 
@@ -69,6 +72,100 @@ fn egm(a: &crate::cli::EgmSimArgs) -> anyhow::Result<()> {
         "corrections": emu.corrections(),
         "bad_corrections": emu.bad_corrections(),
         "joints": emu.state().positions,
+    });
+    emu.stop();
+    println!("{summary}");
+    Ok(())
+}
+
+/// Checks that `v` is finite and in `[lo, hi]`, naming `flag` otherwise.
+fn check(v: f64, flag: &str, lo: f64, hi: f64) -> anyhow::Result<f64> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(input(format!("{flag}: {v} is outside [{lo}, {hi}]")))
+    }
+}
+
+/// `5.11.0` or `5.11.0.108249` as a controller version.
+fn controller_version(text: &str) -> anyhow::Result<ControllerVersion> {
+    let parts: Vec<&str> = text.trim().split('.').collect();
+    let nums: Option<Vec<u32>> = parts.iter().map(|p| p.parse().ok()).collect();
+    match nums.as_deref() {
+        Some([major, minor, bugfix]) | Some([major, minor, bugfix, _]) if *major >= 1 => {
+            Ok(ControllerVersion {
+                major: *major,
+                minor: *minor,
+                bugfix: *bugfix,
+                build: nums.as_ref().and_then(|n| n.get(3)).copied().unwrap_or(0),
+            })
+        }
+        _ => Err(input(format!(
+            "--controller-version {text}: not a version such as 5.11.0 (e-Series) or 3.15.7 (CB3)"
+        ))),
+    }
+}
+
+fn rtde(a: &crate::cli::RtdeSimArgs) -> anyhow::Result<()> {
+    let ip: std::net::IpAddr = a.listen.trim().parse().map_err(|e| {
+        input(format!(
+            "--listen {}: not an IP address such as 127.0.0.57: {e}",
+            a.listen
+        ))
+    })?;
+    let chain = armada_kinematics::Chain::from_urdf_file(&a.urdf, None, None)
+        .map_err(|e| input(format!("{}: {e}", a.urdf.display())))?;
+    let joints = parse::numbers(&a.joints, "--joints")?;
+    if joints.len() != chain.dof() || joints.len() != armada_agent::drivers::rtde::DOF {
+        return Err(input(format!(
+            "--joints: {} values for a {}-joint arm ({}); a UR arm has 6",
+            joints.len(),
+            chain.dof(),
+            a.urdf.display()
+        )));
+    }
+    let version = controller_version(&a.controller_version)?;
+    let mut cfg = RtdeEmulatorConfig::new(&joints);
+    cfg.listen_ip = ip;
+    cfg.rtde_port = a.rtde_port;
+    cfg.script_port = a.script_port;
+    cfg.frequency = check(a.frequency, "--frequency", 1.0, version.max_frequency())?;
+    cfg.version = version;
+    cfg.jitter = check(a.jitter, "--jitter", 0.0, 0.1)?;
+    cfg.extra_delay = check(a.delay, "--delay", 0.0, 1.0)?;
+    cfg.max_duration = check(a.seconds, "--seconds", 0.0, 86_400.0)?;
+    if let Some(t) = a.silent_from {
+        cfg.silent_from = Some(check(t, "--silent-from", 0.0, 86_400.0)?);
+    }
+    if let Some(t) = a.protective_stop_at {
+        cfg.protective_stop_at = Some(check(t, "--protective-stop-at", 0.0, 86_400.0)?);
+    }
+    cfg.seed = a.seed;
+    cfg.servo.seed = a.seed;
+    let emu = RtdeEmulator::start(cfg).context("starting the RTDE emulator")?;
+    println!(
+        "{}",
+        serde_json::json!({
+            "rtde_emulator": emu.rtde_addr().to_string(),
+            "script": emu.script_addr().to_string(),
+            "controller_version": version.to_string(),
+        })
+    );
+    let interrupted = super::launch::ctrl_c_flag();
+    let end = Instant::now() + Duration::from_secs_f64(a.seconds);
+    while Instant::now() < end && !interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let summary = serde_json::json!({
+        "clients": emu.clients(),
+        "data_packages": emu.data_packages(),
+        "input_packages": emu.input_packages(),
+        "bad_packets": emu.bad_packets(),
+        "programs_run": emu.programs_run(),
+        "programs_ignored": emu.programs_ignored(),
+        "watchdog_stops": emu.watchdog_stops(),
+        "safety_mode": emu.safety_mode(),
+        "joints": emu.state().map(|s| s.positions),
     });
     emu.stop();
     println!("{summary}");

@@ -908,10 +908,12 @@ fn at_least(p: &[u8], n: usize, what: &'static str) -> Result<(), ProtoError> {
 
 fn names(p: &[u8], what: &'static str) -> Result<Vec<String>, ProtoError> {
     let s = std::str::from_utf8(p).map_err(|_| ProtoError::BadText { what })?;
-    if s.is_empty() {
-        return Ok(Vec::new());
-    }
-    Ok(s.split(',').map(|n| n.trim().to_string()).collect())
+    // ur_rtde ends its lists with a comma; a controller takes the names that are there.
+    Ok(s.split(',')
+        .map(str::trim)
+        .filter(|n| !n.is_empty())
+        .map(str::to_string)
+        .collect())
 }
 
 fn decode_text(p: &[u8]) -> Result<Text, ProtoError> {
@@ -1059,6 +1061,16 @@ mod tests {
         ] {
             assert_eq!(ClientPacket::decode(&client(p.clone())).unwrap(), p);
         }
+        // ur_rtde's lists end with a comma.
+        let mut trailing = vec![0, 0, b'I'];
+        trailing.extend_from_slice(b"input_int_register_24,");
+        trailing[1] = trailing.len() as u8;
+        assert_eq!(
+            ClientPacket::decode(&trailing).unwrap(),
+            ClientPacket::SetupInputs {
+                names: vec!["input_int_register_24".into()]
+            }
+        );
     }
 
     #[test]
