@@ -379,7 +379,7 @@ fn abb_robot_clients_egm_sensor_reads_and_drives_the_emulator() {
         .local_addr()
         .unwrap()
         .port();
-    let start = [0.1, -0.2, 0.3, 0.0, 0.5, -0.1];
+    let start: [f64; 6] = [0.1, -0.2, 0.3, 0.0, 0.5, -0.1];
     let joints = start.map(|q| q.to_string()).join(",");
     let urdf = root.join("agents/robots/abb_irb2600_12_165.urdf");
     let emu = Process::spawn(
@@ -399,10 +399,17 @@ fn abb_robot_clients_egm_sensor_reads_and_drives_the_emulator() {
         ],
     )
     .unwrap();
-    let step_deg = 5.0;
+    let step_deg: f64 = 5.0;
     let out = std::process::Command::new(&python)
         .arg(root.join("tests/scripts/abb_egm_sensor.py"))
-        .args(["--port", &port.to_string(), "--step", "5", "--seconds", "2.5"])
+        .args([
+            "--port",
+            &port.to_string(),
+            "--step",
+            "5",
+            "--seconds",
+            "2.5",
+        ])
         .output()
         .unwrap();
     let (code, printed) = emu.finish(Duration::from_secs(20));
@@ -429,7 +436,10 @@ fn abb_robot_clients_egm_sensor_reads_and_drives_the_emulator() {
     assert_eq!(client["rapid_running"], true);
     assert_eq!(client["seqno_increasing"], true);
     for (got, want) in deg(&client["first_deg"]).iter().zip(start) {
-        assert!((got - want.to_degrees()).abs() < 0.01, "{got}° vs {want} rad");
+        assert!(
+            (got - want.to_degrees()).abs() < 0.01,
+            "{got}° vs {want} rad"
+        );
     }
     let last = deg(&client["last_deg"]);
     assert!(

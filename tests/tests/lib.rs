@@ -9,6 +9,7 @@ mod cli_plan;
 mod drivers;
 mod hostile;
 mod launch;
+mod mixed;
 mod netns;
 mod rtde;
 mod security;

@@ -14,7 +14,7 @@ const JOINTS: [f64; 6] = [0.1, -1.2, 1.0, -0.5, 0.3, 0.2];
 
 /// Starts `armada robot-sim rtde` on `ip` with `extra` flags and waits (at most 60 s) for its
 /// listening line.
-fn robot_sim(name: &str, ip: &str, joints: &[f64], extra: &[&str]) -> Process {
+pub(crate) fn robot_sim(name: &str, ip: &str, joints: &[f64], extra: &[&str]) -> Process {
     let urdf = workspace_root().join("agents/robots/abb_irb2600_12_165.urdf");
     let joints: Vec<String> = joints.iter().map(|q| q.to_string()).collect();
     let joints = format!("--joints={}", joints.join(","));
@@ -45,7 +45,7 @@ fn robot_sim(name: &str, ip: &str, joints: &[f64], extra: &[&str]) -> Process {
 }
 
 /// A free TCP port on `ip`.
-fn free_port(ip: &str) -> u16 {
+pub(crate) fn free_port(ip: &str) -> u16 {
     std::net::TcpListener::bind((ip, 0))
         .unwrap()
         .local_addr()

@@ -213,6 +213,11 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
     if ctx.hung {
         return None;
     }
+    if let (Some(s), Role::Master(m)) = (ctx.start_at, &mut *role)
+        && w < s
+    {
+        m.publish_ahead(ctx, w, s);
+    }
     let (q, solved) = match (ctx.start_at, &mut *role) {
         (Some(s), Role::Master(m)) if w >= s => m.tick(ctx, w, s),
         (Some(s), Role::Follower(f)) if w >= s => f.tick(ctx, w),

@@ -54,6 +54,46 @@ pub struct RunReport {
     /// Unix epoch.
     #[serde(default)]
     pub first_hold_unix_nanos: Option<u64>,
-    /// Highest phase time reached, s.
+    /// Highest phase time reached, s (not finite, written as `null`, for an arm that never
+    /// started).
+    #[serde(deserialize_with = "null_as_nan")]
     pub phase: f64,
+}
+
+/// JSON has no infinities or NaN (serde_json writes them as `null`): `null` reads back as NaN.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    let v: Option<f64> = serde::Deserialize::deserialize(d)?;
+    Ok(v.unwrap_or(f64::NAN))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn a_report_of_an_arm_that_never_started_reads_back() {
+        let r = RunReport {
+            arm: "east".into(),
+            outcome: Outcome::Faulted {
+                code: "stale_leader".into(),
+                reason: "no pose".into(),
+            },
+            ticks: 1,
+            missed_periods: 0,
+            leader_sample_lead_us: None,
+            measured_sample_age_us: None,
+            compute_us: None,
+            solve_us: None,
+            bad_packets: 0,
+            driver_bad_packets: 0,
+            first_hold_unix_nanos: None,
+            phase: f64::NEG_INFINITY,
+        };
+        let text = serde_json::to_string(&r).unwrap();
+        assert!(text.contains("\"phase\":null"), "{text}");
+        let back: RunReport = serde_json::from_str(&text).unwrap();
+        assert!(back.phase.is_nan());
+        assert_eq!(back.arm, "east");
+    }
 }

@@ -192,14 +192,11 @@ pub fn declared_timing(spec: &armada_motion::driver::DriverSpec) -> Timing {
             horizon: egm::DEFAULT_CYCLE,
         },
         DriverSpec::Rtde(r) => Timing {
-            delay: r.delay.unwrap_or(RTDE_DEFAULT_DELAY),
+            delay: r.delay.unwrap_or(rtde::servoj_lag(r.lookahead, r.gain)),
             horizon: 1.0 / r.frequency,
         },
     }
 }
-
-/// Default command-to-motion delay of a UR arm under `servoj`, s.
-const RTDE_DEFAULT_DELAY: f64 = 0.05;
 
 /// Opens the driver an arm's cell `driver` table asks for, at rest at `home` (the simulated
 /// servo) or bound to its controller (EGM: the agent listens for the controller's messages;

@@ -165,6 +165,30 @@ impl Master {
         ctx.out.pose(PoseSource::Planned, w, t, &pose, velocity);
     }
 
+    /// Publishes every execution time from the start up to the window ahead of `w` not yet
+    /// published. It begins before this arm's own start when a follower leads further ahead
+    /// than the master (so no follower starts starved), and the first call publishes the whole
+    /// window.
+    pub fn publish_ahead(&mut self, ctx: &mut Ctx, w: u64, start: u64) {
+        if self.schedule.is_none() {
+            return;
+        }
+        let ahead = w + Self::window(ctx) * ctx.period_ns;
+        if ahead < start {
+            return;
+        }
+        let mut next = self
+            .published_until
+            .map_or(start, |p| p + ctx.period_ns)
+            .max(w)
+            .max(start);
+        while next <= ahead {
+            self.publish_planned_at(ctx, next);
+            next += ctx.period_ns;
+        }
+        self.published_until = Some(ahead);
+    }
+
     /// One period at execution time `w` (the start was at `start`): publishes the preview
     /// window and returns the joints to command (and whether IK solved them this period).
     pub fn tick(&mut self, ctx: &mut Ctx, w: u64, start: u64) -> (Vec<f64>, bool) {
@@ -182,17 +206,7 @@ impl Master {
             ctx.publish_status(true);
         }
         ctx.phase = t;
-        // Publish every execution time up to the window ahead not yet published (the first
-        // tick publishes the whole window, so followers never start starved).
-        let ahead = w + Self::window(ctx) * ctx.period_ns;
-        let mut next = self
-            .published_until
-            .map_or(w, |p| (p + ctx.period_ns).max(w));
-        while next <= ahead {
-            self.publish_planned_at(ctx, next);
-            next += ctx.period_ns;
-        }
-        self.published_until = Some(ahead);
+        self.publish_ahead(ctx, w, start);
         if t < 0.0 || ctx.group.fault().is_some() {
             // Approach, or a fault: follow the preflighted plan along the (braking) schedule,
             // the same path the published samples describe and the followers brake along, so

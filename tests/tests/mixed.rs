@@ -1,0 +1,187 @@
+//! One cell on three kinds of driver: `four-arm-carry` with the master and one slave on ABB
+//! EGM emulators, one slave on a UR RTDE emulator and one simulated. The robots lag their
+//! commands differently (EGM 20 ms, `servoj` 50 ms, the simulated servo 1 ms); commanded ahead
+//! by each driver's delay they carry the load as closely as four simulated arms, and without it
+//! they do not.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use armada_e2e::{Process, run_armada, serial, workspace_root};
+use armada_motion::{Cell, DriverSpec};
+
+const T: Duration = Duration::from_secs(240);
+
+/// How far into the carry the runs go, s.
+const UNTIL: &str = "3.0";
+
+/// A copy of `four-arm-carry.toml` with `m` and `north` on EGM, `east` on RTDE at `ip` (free
+/// ports), `south` simulated; `extra` is appended to each real driver's table (e.g.
+/// `delay = 0`). Returns the cell file.
+fn mixed_cell(name: &str, ip: &str, extra: &str) -> PathBuf {
+    let root = workspace_root();
+    let mut text = std::fs::read_to_string(root.join("launch/cells/four-arm-carry.toml")).unwrap();
+    let udp = || {
+        std::net::UdpSocket::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .to_string()
+    };
+    let tables = [
+        ("m", format!("kind = \"egm\", listen = \"{}\"", udp())),
+        ("north", format!("kind = \"egm\", listen = \"{}\"", udp())),
+        (
+            "east",
+            format!(
+                "kind = \"rtde\", host = \"{ip}\", rtde_port = {}, script_port = {}",
+                crate::rtde::free_port(ip),
+                crate::rtde::free_port(ip)
+            ),
+        ),
+    ];
+    for (id, table) in tables {
+        let line = format!("id = \"{id}\"\n");
+        assert!(text.contains(&line), "{id}");
+        text = text.replace(&line, &format!("{line}driver = {{ {table}{extra} }}\n"));
+    }
+    text = text.replace(
+        "../../agents/robots",
+        root.join("agents/robots").to_str().unwrap(),
+    );
+    let dir = std::env::temp_dir().join(format!("armada-mixed-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("four-arm-carry-mixed.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// One emulated controller per driven arm of the cell at `path`, at the arm's home.
+fn controllers(path: &Path) -> Vec<Process> {
+    let cell = Cell::load(path).unwrap();
+    let urdf = workspace_root().join("agents/robots/abb_irb2600_12_165.urdf");
+    let mut out = Vec::new();
+    for arm in &cell.arms {
+        let joints: Vec<String> = arm.home.iter().map(|q| q.to_string()).collect();
+        let joints = format!("--joints={}", joints.join(","));
+        match &arm.driver {
+            DriverSpec::Egm(e) => {
+                let sensor = e.listen.to_string();
+                let args = [
+                    "robot-sim",
+                    "egm",
+                    "--sensor",
+                    &sensor,
+                    "--urdf",
+                    urdf.to_str().unwrap(),
+                    &joints,
+                    "--seconds",
+                    "200",
+                    "--comm-timeout",
+                    "5",
+                ];
+                out.push(Process::spawn(&format!("egm-{}", arm.id), &args).unwrap());
+            }
+            DriverSpec::Rtde(r) => {
+                let (rtde, script) = (r.rtde_port.to_string(), r.script_port.to_string());
+                out.push(crate::rtde::robot_sim(
+                    &format!("rtde-{}", arm.id),
+                    &r.host,
+                    &arm.home,
+                    &["--rtde-port", &rtde, "--script-port", &script],
+                ));
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Launches the cell at `path` (cut at [`UNTIL`]) and returns each slave's largest error per
+/// axis (x, y, z mm).
+fn run(path: &Path) -> Vec<(String, [f64; 3])> {
+    let out = path.with_file_name("out");
+    let args = [
+        "launch",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--until",
+        UNTIL,
+    ];
+    let run = run_armada(&args, T).unwrap();
+    assert_eq!(run.code(), Some(0), "{run:?}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    report["slaves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            let arm = s["arm"].as_str().unwrap().to_string();
+            (arm, [0, 1, 2].map(|c| s["max"][c].as_f64().unwrap()))
+        })
+        .collect()
+}
+
+/// A run on emulated controllers.
+fn run_driven(name: &str, ip: &str, extra: &str) -> Vec<(String, [f64; 3])> {
+    let path = mixed_cell(name, ip, extra);
+    let sims = controllers(&path);
+    let errors = run(&path);
+    for mut s in sims {
+        s.kill();
+    }
+    errors
+}
+
+fn worst(errors: &[(String, [f64; 3])]) -> f64 {
+    errors
+        .iter()
+        .flat_map(|(_, e)| e.iter().map(|v| v.abs()))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn four_arm_carry_on_egm_rtde_and_sim_arms_is_as_close_as_all_sim_only_when_commanded_ahead() {
+    let _serial = serial();
+    let root = workspace_root();
+    let all_sim = run(&{
+        let dir = std::env::temp_dir().join(format!("armada-mixed-{}-sim", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = std::fs::read_to_string(root.join("launch/cells/four-arm-carry.toml"))
+            .unwrap()
+            .replace(
+                "../../agents/robots",
+                root.join("agents/robots").to_str().unwrap(),
+            );
+        let path = dir.join("four-arm-carry.toml");
+        std::fs::write(&path, text).unwrap();
+        path
+    });
+    let ahead = run_driven("ahead", "127.0.0.61", "");
+    let behind = run_driven("behind", "127.0.0.62", ", delay = 0");
+    eprintln!("largest errors (mm): all sim {all_sim:?}");
+    eprintln!("  mixed, commanded ahead by each delay: {ahead:?}");
+    eprintln!("  mixed, no delay declared: {behind:?}");
+    for ((arm, sim), (arm2, mixed)) in all_sim.iter().zip(&ahead) {
+        assert_eq!(arm, arm2);
+        for c in 0..3 {
+            let d = (mixed[c].abs() - sim[c].abs()).abs();
+            assert!(
+                d <= 0.2,
+                "{arm} axis {c}: mixed {} mm, all sim {} mm",
+                mixed[c],
+                sim[c]
+            );
+        }
+    }
+    assert!(
+        worst(&behind) > worst(&ahead) + 0.5,
+        "without commanding ahead: {} mm, with: {} mm",
+        worst(&behind),
+        worst(&ahead)
+    );
+}
