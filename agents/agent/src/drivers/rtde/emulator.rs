@@ -694,7 +694,6 @@ impl Controller {
         let at = add_seconds(self.start_unix, k as f64 * cycle);
         // A stopped servo refuses commands and stays where it stopped.
         let _ = self.servo.command(&self.target, at);
-        let _ = nominal;
         self.state = self.servo.read();
     }
 
