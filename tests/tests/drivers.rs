@@ -110,12 +110,12 @@ fn launch_into(
 }
 
 /// The run's report.json.
-fn report(out: &std::path::Path) -> serde_json::Value {
+pub(crate) fn report(out: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
 }
 
 /// A slave's largest error per axis (x, y, z mm) in a report.
-fn max_error(report: &serde_json::Value, arm: &str) -> [f64; 3] {
+pub(crate) fn max_error(report: &serde_json::Value, arm: &str) -> [f64; 3] {
     let s = report["slaves"]
         .as_array()
         .unwrap()
@@ -127,7 +127,7 @@ fn max_error(report: &serde_json::Value, arm: &str) -> [f64; 3] {
 
 /// `paper-circle` with both arms simulated, cut at `until`: the reference the driven runs are
 /// held to.
-fn all_sim(name: &str, until: &str) -> [f64; 3] {
+pub(crate) fn all_sim(name: &str, until: &str) -> [f64; 3] {
     let root = workspace_root();
     let dir = std::env::temp_dir().join(format!("armada-egm-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

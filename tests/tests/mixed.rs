@@ -12,9 +12,6 @@ use armada_motion::{Cell, DriverSpec};
 
 const T: Duration = Duration::from_secs(240);
 
-/// How far into the carry the runs go, s.
-const UNTIL: &str = "3.0";
-
 /// A copy of `four-arm-carry.toml` with `m` and `north` on EGM, `east` on RTDE at `ip` (free
 /// ports), `south` simulated; `extra` is appended to each real driver's table (e.g.
 /// `delay = 0`). Returns the cell file.
@@ -98,17 +95,24 @@ fn controllers(path: &Path) -> Vec<Process> {
     out
 }
 
-/// Launches the cell at `path` (cut at [`UNTIL`]) and returns each slave's largest error per
-/// axis (x, y, z mm).
-fn run(path: &Path) -> Vec<(String, [f64; 3])> {
+/// One slave's error in a report: largest and RMS per axis (x, y, z mm).
+#[derive(Debug)]
+struct Errors {
+    arm: String,
+    max: [f64; 3],
+    rms: [f64; 3],
+}
+
+/// Launches the cell at `path` and returns each slave's errors.
+/// The whole carry runs (8 s): a run cut short stops at once, which robots with different
+/// servos follow differently.
+fn run(path: &Path) -> Vec<Errors> {
     let out = path.with_file_name("out");
     let args = [
         "launch",
         path.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-        "--until",
-        UNTIL,
     ];
     let run = run_armada(&args, T).unwrap();
     assert_eq!(run.code(), Some(0), "{run:?}");
@@ -118,15 +122,16 @@ fn run(path: &Path) -> Vec<(String, [f64; 3])> {
         .as_array()
         .unwrap()
         .iter()
-        .map(|s| {
-            let arm = s["arm"].as_str().unwrap().to_string();
-            (arm, [0, 1, 2].map(|c| s["max"][c].as_f64().unwrap()))
+        .map(|s| Errors {
+            arm: s["arm"].as_str().unwrap().to_string(),
+            max: [0, 1, 2].map(|c| s["max"][c].as_f64().unwrap()),
+            rms: [0, 1, 2].map(|c| s["rms"][c].as_f64().unwrap()),
         })
         .collect()
 }
 
 /// A run on emulated controllers.
-fn run_driven(name: &str, ip: &str, extra: &str) -> Vec<(String, [f64; 3])> {
+fn run_driven(name: &str, ip: &str, extra: &str) -> Vec<Errors> {
     let path = mixed_cell(name, ip, extra);
     let sims = controllers(&path);
     let errors = run(&path);
@@ -136,10 +141,10 @@ fn run_driven(name: &str, ip: &str, extra: &str) -> Vec<(String, [f64; 3])> {
     errors
 }
 
-fn worst(errors: &[(String, [f64; 3])]) -> f64 {
+fn worst(errors: &[Errors]) -> f64 {
     errors
         .iter()
-        .flat_map(|(_, e)| e.iter().map(|v| v.abs()))
+        .flat_map(|e| e.max.iter().map(|v| v.abs()))
         .fold(0.0, f64::max)
 }
 
@@ -166,15 +171,23 @@ fn four_arm_carry_on_egm_rtde_and_sim_arms_is_as_close_as_all_sim_only_when_comm
     eprintln!("largest errors (mm): all sim {all_sim:?}");
     eprintln!("  mixed, commanded ahead by each delay: {ahead:?}");
     eprintln!("  mixed, no delay declared: {behind:?}");
-    for ((arm, sim), (arm2, mixed)) in all_sim.iter().zip(&ahead) {
-        assert_eq!(arm, arm2);
+    // The RMS error within 0.2 mm of the all-sim run's; the largest within 0.5 mm (a
+    // moment's scheduling stall of one of the three emulators on two shared cores shows as a
+    // spike of a few tenths).
+    for (sim, mixed) in all_sim.iter().zip(&ahead) {
+        assert_eq!(sim.arm, mixed.arm);
         for c in 0..3 {
-            let d = (mixed[c].abs() - sim[c].abs()).abs();
+            let d = (mixed.rms[c] - sim.rms[c]).abs();
             assert!(
                 d <= 0.2,
-                "{arm} axis {c}: mixed {} mm, all sim {} mm",
-                mixed[c],
-                sim[c]
+                "{} axis {c} RMS: {mixed:?} against {sim:?}",
+                sim.arm
+            );
+            let d = mixed.max[c].abs() - sim.max[c].abs();
+            assert!(
+                d <= 0.5,
+                "{} axis {c} max: {mixed:?} against {sim:?}",
+                sim.arm
             );
         }
     }

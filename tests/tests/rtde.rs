@@ -225,20 +225,14 @@ fn paper_circle_runs_with_the_slave_on_an_rtde_controller() {
     let (run, out) = launch(&path, "2.0");
     sim.kill();
     assert_eq!(run.code(), Some(0), "{run:?}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    let r1 = report["slaves"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["arm"] == "r1")
-        .unwrap();
-    eprintln!("relative error of r1 on RTDE (max mm): {}", r1["max"]);
+    let rtde = crate::drivers::max_error(&crate::drivers::report(&out), "r1");
+    let sim = crate::drivers::all_sim("rtde-run", "2.0");
+    eprintln!("r1's largest error (mm): on RTDE {rtde:?}, simulated {sim:?}");
+    // servoj's modelled 50 ms lag, commanded ahead by the driver's declared delay: as close
+    // as a simulated arm.
     for c in 0..3 {
-        let e = r1["max"][c].as_f64().unwrap().abs();
-        // servoj's modelled 50 ms lag, not yet commanded ahead by the agent, at the circle's
-        // start-up speed.
-        assert!(e < 15.0, "axis {c}: {e} mm relative error");
+        let d = (rtde[c].abs() - sim[c].abs()).abs();
+        assert!(d <= 0.2, "axis {c}: RTDE {} mm, sim {} mm", rtde[c], sim[c]);
     }
 }
 
