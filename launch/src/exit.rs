@@ -9,6 +9,7 @@
 //! | 4 | `armada plan`: the cell is valid but fails preflight (reach, limits, branch flip) |
 //! | 5 | `armada agent`: the arm or its group faulted (the report on stdout says why) |
 //! | 6 | `armada launch`: an arm failed (the message names it and why); the others held first |
+//! | 7 | `armada agent`: the run ended while the group held (the report on stdout says who asked and why) |
 
 use armada_agent::AgentError;
 use armada_figures::FiguresError;
@@ -25,6 +26,8 @@ pub const PREFLIGHT: u8 = 4;
 pub const FAULTED: u8 = 5;
 /// A launched arm failed.
 pub const ARM_FAILED: u8 = 6;
+/// An agent's run ended while its group held.
+pub const HELD: u8 = 7;
 
 /// Bad input from the user, with a message naming the file, line or field.
 #[derive(Debug)]
@@ -48,6 +51,9 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
     for cause in err.chain() {
         if cause.downcast_ref::<crate::cmd::agent::Faulted>().is_some() {
             return FAULTED;
+        }
+        if cause.downcast_ref::<crate::cmd::agent::Held>().is_some() {
+            return HELD;
         }
         if cause
             .downcast_ref::<crate::cmd::launch::ArmFailed>()

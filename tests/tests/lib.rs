@@ -7,6 +7,7 @@ mod cli_calibrate;
 mod cli_kinematics;
 mod cli_plan;
 mod drivers;
+mod holds;
 mod hostile;
 mod launch;
 mod mixed;

@@ -241,7 +241,8 @@ fn a_ur_protective_stop_holds_the_group_with_the_arm_and_the_reason() {
     let _serial = serial();
     let path = rtde_cell("protective", "127.0.0.59");
     let mut sim = r1_sim(&path, &["--protective-stop-at", "3.5"]);
-    let (run, _) = launch(&path, "3.0");
+    let (run, out) = launch(&path, "3.0");
+    let printed = sim.process().stdout();
     sim.kill();
     assert_ne!(run.code(), Some(0), "{run:?}");
     let text = format!("{run:?}");
@@ -249,4 +250,23 @@ fn a_ur_protective_stop_holds_the_group_with_the_arm_and_the_reason() {
         text.contains("r1") && text.contains("protective stop"),
         "{text}"
     );
+    // The next data package says so: the group holds within an update period and 2 control
+    // periods of the stop.
+    let stopped = printed
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find_map(|v| v["protective_stop_since_unix_nanos"].as_u64())
+        .unwrap_or_else(|| panic!("the emulator did not print its stop: {printed}"));
+    let report = crate::drivers::report(&out);
+    for arm in ["r1", "r2"] {
+        let held = report["agents"][arm]["first_hold_unix_nanos"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{arm} never held: {}", report["agents"]));
+        let after = (held as f64 - stopped as f64) * 1e-9;
+        eprintln!("{arm} held {:.1} ms after the protective stop", after * 1e3);
+        assert!(
+            (0.0..=0.002 + 2.0 * 0.005).contains(&after),
+            "{arm} held {after:.4} s after the protective stop"
+        );
+    }
 }

@@ -95,7 +95,7 @@ fn on_event(ctx: &mut Ctx, role: &mut Role, ev: Event) {
                     // Judged on the statuses before this one: a leader's own fault arrives
                     // again as its hold command, which then finds it faulted.
                     let local = role.leader_lost(ctx);
-                    ctx.hold(why, local);
+                    ctx.hold(s.arm.as_str(), why, local);
                 } else if ctx.start_at.is_none() && matches!(role, Role::Master(_)) {
                     tracing::warn!(arm = s.arm.as_str(), code = code.as_str(), %reason, "peer cannot start");
                 }
@@ -133,7 +133,7 @@ fn on_alive(ctx: &mut Ctx, role: &mut Role, arm: &str, up: bool) {
     match role {
         Role::Follower(f) if f.leader() == i => ctx.raise(FaultCode::PeerExited, why),
         Role::Master(_) => ctx.raise(FaultCode::PeerExited, why),
-        Role::Follower(_) => ctx.hold(why, false),
+        Role::Follower(_) => ctx.hold(arm, why, false),
     }
 }
 
@@ -152,7 +152,7 @@ fn on_command(ctx: &mut Ctx, role: &mut Role, c: GroupCommand) {
         Command::Hold { reason } => {
             if ctx.start_at.is_some() {
                 let local = role.leader_lost(ctx);
-                ctx.hold(reason, local);
+                ctx.hold(&c.issuer, reason, local);
             }
         }
         Command::Resume => {

@@ -238,11 +238,11 @@ impl Ctx {
         self.raise(f.code, f.reason);
     }
 
-    /// Enter a controlled hold, braking along the path (the role brakes: see
-    /// [`Ctx::pending_hold`]).
-    pub fn hold(&mut self, reason: String, local: bool) {
-        if let Some(h) = self.group.hold(reason.clone(), local) {
-            tracing::warn!(%reason, local, "holding");
+    /// Enter a controlled hold asked by `by` (an arm or a command's issuer), braking along the
+    /// path (the role brakes: see [`Ctx::pending_hold`]).
+    pub fn hold(&mut self, by: &str, reason: String, local: bool) {
+        if let Some(h) = self.group.hold(by, reason.clone(), local) {
+            tracing::warn!(by, %reason, local, "holding");
             self.begin_hold(h);
             self.publish_status(true);
         }

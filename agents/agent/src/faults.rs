@@ -19,6 +19,9 @@ pub(crate) enum Mode {
     Running,
     /// Holding: following a braking leader, or braking on its own plan.
     Holding {
+        /// Who asked for it: an arm (its fault, or a peer that vanished), or the issuer of a
+        /// hold command (an operator's tool).
+        by: String,
         /// Why (the fault or the command that asked for it).
         reason: String,
         /// Braking locally (the leader cannot be followed).
@@ -117,19 +120,23 @@ impl GroupState {
         }
         let reason = format!("{arm} fault: {}", fault.reason);
         self.fault = Some(fault);
-        Some(self.hold(reason, follower))
+        Some(self.hold(arm, reason, follower))
     }
 
     /// A hold is asked for. Returns the hold to begin, or `None` if nothing changes: a finished
     /// run, a local hold already braking, or a group hold asked again.
-    pub fn hold(&mut self, reason: String, local: bool) -> Option<HoldStart> {
+    pub fn hold(&mut self, by: &str, reason: String, local: bool) -> Option<HoldStart> {
         match &self.mode {
             Mode::Finished => return None,
             Mode::Holding { local: true, .. } => return None,
             Mode::Holding { local: false, .. } if !local => return None,
             _ => {}
         }
-        self.mode = Mode::Holding { reason, local };
+        self.mode = Mode::Holding {
+            by: by.to_string(),
+            reason,
+            local,
+        };
         Some(HoldStart { local })
     }
 
@@ -172,8 +179,8 @@ impl GroupState {
         }
         match &self.mode {
             Mode::Finished => Outcome::Finished,
-            Mode::Holding { reason, .. } => Outcome::Faulted {
-                code: "group_hold".into(),
+            Mode::Holding { by, reason, .. } => Outcome::Held {
+                by: by.clone(),
                 reason: reason.clone(),
             },
             _ => Outcome::Shutdown,
@@ -210,16 +217,16 @@ mod tests {
         let mut g = GroupState::new();
         g.begin_running();
         assert_eq!(
-            g.hold("operator".into(), false),
+            g.hold("armada-command", "operator".into(), false),
             Some(HoldStart { local: false })
         );
-        assert_eq!(g.hold("again".into(), false), None);
+        assert_eq!(g.hold("armada-command", "again".into(), false), None);
         assert!(g.resumable());
         assert_eq!(
-            g.hold("leader lost".into(), true),
+            g.hold("r1", "leader lost".into(), true),
             Some(HoldStart { local: true })
         );
-        assert_eq!(g.hold("group".into(), false), None);
+        assert_eq!(g.hold("r2", "group".into(), false), None);
         assert!(!g.resumable());
     }
 
@@ -229,11 +236,11 @@ mod tests {
         assert_eq!(g.state(true), ArmState::Ready);
         assert_eq!(g.state(false), ArmState::Idle);
         g.begin_running();
-        g.hold("pause".into(), false);
+        g.hold("armada-command", "pause".into(), false);
         g.resume();
         assert!(g.running());
         assert!(g.finish());
-        assert_eq!(g.hold("late".into(), false), None);
+        assert_eq!(g.hold("armada-command", "late".into(), false), None);
         assert_eq!(g.outcome(), Outcome::Finished);
         assert!(g.settled());
     }

@@ -10,7 +10,15 @@ pub enum Outcome {
     Finished,
     /// A shutdown command (or Ctrl-C) ended the run early.
     Shutdown,
-    /// This arm or the group faulted.
+    /// The run ended while the group held (an operator's hold never resumed, or a peer's
+    /// fault that this arm braked for): who asked and why.
+    Held {
+        /// The arm, or the hold command's issuer, that asked for the hold.
+        by: String,
+        /// Why.
+        reason: String,
+    },
+    /// This arm faulted (its own fault, with its class).
     Faulted {
         /// Fault class.
         code: String,

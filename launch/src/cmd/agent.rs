@@ -87,14 +87,30 @@ pub fn run(args: &AgentArgs) -> anyhow::Result<()> {
         Err(e) => return Err(e.into()),
     };
     println!("{}", serde_json::to_string(&report)?);
-    if let Outcome::Faulted { code, reason } = &report.outcome {
-        return Err(anyhow::Error::new(Faulted(format!(
+    match &report.outcome {
+        Outcome::Faulted { code, reason } => Err(anyhow::Error::new(Faulted(format!(
             "arm {} faulted ({code}): {reason}",
             report.arm
-        ))));
+        )))),
+        Outcome::Held { by, reason } => Err(anyhow::Error::new(Held(format!(
+            "arm {} ended holding (asked by {by}): {reason}",
+            report.arm
+        )))),
+        Outcome::Finished | Outcome::Shutdown => Ok(()),
     }
-    Ok(())
 }
+
+/// An agent run that ended while its group held (exit status 7).
+#[derive(Debug)]
+pub struct Held(pub String);
+
+impl std::fmt::Display for Held {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Held {}
 
 /// An agent run that ended in a fault (exit status 5).
 #[derive(Debug)]

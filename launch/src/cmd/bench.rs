@@ -334,6 +334,7 @@ fn outcome_name(o: &Outcome) -> &'static str {
         Outcome::Finished => "finished",
         Outcome::Shutdown => "shutdown",
         Outcome::Faulted { .. } => "faulted",
+        Outcome::Held { .. } => "held",
     }
 }
 

@@ -168,8 +168,17 @@ fn rtde(a: &crate::cli::RtdeSimArgs) -> anyhow::Result<()> {
     );
     let interrupted = super::launch::ctrl_c_flag();
     let end = Instant::now() + Duration::from_secs_f64(a.seconds);
+    let mut stop_told = false;
     while Instant::now() < end && !interrupted.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(20));
+        // The injected fault, when it happens (tests time the group's reaction from it).
+        if let Some(at) = emu.protective_stop_since().filter(|_| !stop_told) {
+            stop_told = true;
+            println!(
+                "{}",
+                serde_json::json!({ "protective_stop_since_unix_nanos": at })
+            );
+        }
     }
     let summary = serde_json::json!({
         "clients": emu.clients(),

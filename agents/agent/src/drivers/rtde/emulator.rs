@@ -118,6 +118,8 @@ struct Observed {
     programs_ignored: u64,
     watchdog_stops: u64,
     servo_commands: u64,
+    /// The cycle time of the injected protective stop, ns since the Unix epoch.
+    protective_stop_since: Option<u64>,
 }
 
 /// A running emulated controller. Dropping it (or [`stop`](Self::stop)) ends its thread.
@@ -198,6 +200,12 @@ impl RtdeEmulator {
     /// `runtime_state`: PLAYING (2) while a program runs, STOPPED (1) otherwise.
     pub fn runtime_state(&self) -> u32 {
         lock(&self.observed).runtime_state
+    }
+
+    /// The cycle time the injected protective stop happened (`protective_stop_at`), ns since
+    /// the Unix epoch.
+    pub fn protective_stop_since(&self) -> Option<u64> {
+        lock(&self.observed).protective_stop_since
     }
 
     /// `safety_mode`.
@@ -655,6 +663,7 @@ impl Controller {
             && self.cfg.protective_stop_at.is_some_and(|t| nominal >= t)
         {
             self.safety = safety_mode::PROTECTIVE_STOP;
+            self.obs.protective_stop_since = Some(add_seconds(self.start_unix, nominal));
             self.servo.stop();
             self.end_program(None);
             self.broadcast("Protective stop: the robot stopped (emulated fault)");

@@ -1,0 +1,137 @@
+//! Operator holds and resumes at random moments, many times in one run: a hold never turns
+//! into a fault, and each resume continues the path where it stopped.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use armada_agent::{Log, Monitor};
+use armada_e2e::{Process, serial, workspace_root};
+use armada_motion::Cell;
+use armada_protocol::{ArmState, Command, PoseSource};
+
+const RUN: Duration = Duration::from_secs(120);
+
+/// A small seeded generator (xorshift64*), so a failing sequence can be replayed.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    /// Uniform in [lo, hi) milliseconds.
+    fn ms(&mut self, lo: u64, hi: u64) -> Duration {
+        Duration::from_millis(lo + self.next() % (hi - lo))
+    }
+}
+
+/// The first fault any arm reported, if one did.
+fn any_fault(l: &Log, cell: &Cell) -> Option<String> {
+    cell.arms.iter().find_map(|a| {
+        l.statuses(a.id.as_str())
+            .into_iter()
+            .find_map(|(_, s)| match s {
+                ArmState::Fault { code, reason } => {
+                    Some(format!("{} faulted ({}): {reason}", a.id, code.as_str()))
+                }
+                _ => None,
+            })
+    })
+}
+
+/// `cycles` holds and resumes at random moments (seeded) while `path` runs, then the run to
+/// its end; returns how many cycles ran before the path finished.
+fn hold_resume(path: &str, cycles: usize, seed: u64) -> usize {
+    let cell = Cell::load(workspace_root().join(path)).unwrap();
+    let m = Monitor::hub(cell.name.as_str()).unwrap();
+    let ep = m.endpoint().unwrap().to_string();
+    let procs: Vec<Process> = cell
+        .arms
+        .iter()
+        .map(|a| Process::agent(path, a.id.as_str(), &ep, &[]).unwrap())
+        .collect();
+    let master = cell.arms[cell.master].id.to_string();
+    m.wait_until(RUN, "the group runs", |l| {
+        l.poses(&master, PoseSource::Planned)
+            .last()
+            .is_some_and(|(_, p)| p.stamp.phase_time > 0.2)
+    })
+    .unwrap();
+    let mut rng = Rng(seed);
+    let mut ran = 0;
+    let started = Instant::now();
+    for k in 0..cycles {
+        std::thread::sleep(rng.ms(10, 150));
+        let finished = m.with_log(|l| {
+            l.status(&master)
+                .is_some_and(|(_, s)| matches!(s, ArmState::Finished))
+        });
+        if finished || started.elapsed() > RUN {
+            break;
+        }
+        m.send(Command::Hold {
+            reason: format!("hold {k} of the test"),
+        })
+        .unwrap();
+        std::thread::sleep(rng.ms(10, 200));
+        m.send(Command::Resume).unwrap();
+        if let Some(f) = m.with_log(|l| any_fault(l, &cell)) {
+            panic!("{path}, cycle {k} (seed {seed}): {f}");
+        }
+        ran += 1;
+    }
+    m.wait_until(RUN, "every arm finishes", |l| {
+        any_fault(l, &cell).is_some()
+            || cell.arms.iter().all(|a| {
+                l.status(a.id.as_str())
+                    .is_some_and(|(_, s)| matches!(s, ArmState::Finished))
+            })
+    })
+    .unwrap();
+    m.with_log(|l| {
+        if let Some(f) = any_fault(l, &cell) {
+            panic!("{path} (seed {seed}), after {ran} cycles: {f}");
+        }
+        // Every arm's path, as its planned samples give it by execution time (the newest
+        // version of each), continues where it stopped: its phase never goes back and never
+        // runs faster than the wall clock.
+        for a in &cell.arms {
+            let by_time: BTreeMap<u64, f64> = l
+                .poses(a.id.as_str(), PoseSource::Planned)
+                .into_iter()
+                .map(|(_, p)| (p.stamp.unix_nanos, p.stamp.phase_time))
+                .collect();
+            let mut prev: Option<(u64, f64)> = None;
+            for (&w, &phase) in &by_time {
+                if let Some((pw, pp)) = prev {
+                    let dt = (w - pw) as f64 * 1e-9;
+                    assert!(
+                        phase >= pp - 1e-9 && phase - pp <= dt * (1.0 + 1e-6) + 1e-9,
+                        "{path} (seed {seed}): {} jumps from phase {pp} to {phase} in {dt} s",
+                        a.id
+                    );
+                }
+                prev = Some((w, phase));
+            }
+        }
+    });
+    m.send(Command::Shutdown).unwrap();
+    for p in procs {
+        let name = p.name().to_string();
+        let (code, out) = p.finish(Duration::from_secs(20));
+        assert_eq!(code, Some(0), "{name}: {out}");
+    }
+    ran
+}
+
+#[test]
+fn a_hundred_holds_and_resumes_in_each_carry_never_fault_and_the_path_continues() {
+    let _serial = serial();
+    let a = hold_resume("launch/cells/paper-carry.toml", 100, 0x5eed_0001);
+    let b = hold_resume("launch/cells/four-arm-carry.toml", 100, 0x5eed_0002);
+    eprintln!("hold/resume cycles: paper-carry {a}, four-arm-carry {b}");
+    assert!(a + b >= 150, "only {a} + {b} cycles before the paths ended");
+}
