@@ -263,6 +263,13 @@ pub struct AgentArgs {
     /// Test fault injection: exit abruptly at this phase time.
     #[arg(long, value_name = "SECONDS", hide = true)]
     pub crash_at: Option<f64>,
+    /// Test fault injection: at this phase time the control loop stalls once for
+    /// `--stall-for` seconds (as a host that does not run the process would).
+    #[arg(long, value_name = "SECONDS", hide = true, requires = "stall_for")]
+    pub stall_at: Option<f64>,
+    /// Test fault injection: how long the stall of `--stall-at` lasts, s.
+    #[arg(long, value_name = "SECONDS", hide = true, requires = "stall_at")]
+    pub stall_for: Option<f64>,
     /// Test fault injection: publish a calibration with the base moved by this much, m.
     #[arg(long, value_name = "METRES", hide = true)]
     pub calibration_error: Option<f64>,

@@ -122,11 +122,14 @@ pub enum FaultCode {
     Operator,
     /// A bug or an unexpected internal state.
     Internal,
+    /// The agent's own host did not run it for longer than the cell allows (its control loop
+    /// stalled): the arm's commands ran out, or its peers saw it go quiet.
+    HostStall,
 }
 
 impl FaultCode {
     /// Every fault code, in wire order.
-    pub const ALL: [FaultCode; 12] = [
+    pub const ALL: [FaultCode; 13] = [
         Self::IkFailure,
         Self::JointLimit,
         Self::VelocityLimit,
@@ -139,6 +142,7 @@ impl FaultCode {
         Self::Driver,
         Self::Operator,
         Self::Internal,
+        Self::HostStall,
     ];
 
     /// A stable `snake_case` name, for logs and configuration.
@@ -156,6 +160,7 @@ impl FaultCode {
             Self::Driver => "driver",
             Self::Operator => "operator",
             Self::Internal => "internal",
+            Self::HostStall => "host_stall",
         }
     }
 }

@@ -76,6 +76,7 @@ fn fault_code_wire_indices_are_stable() {
     }
     assert_eq!(FaultCode::ALL[0], FaultCode::IkFailure);
     assert_eq!(FaultCode::ALL[11], FaultCode::Internal);
+    assert_eq!(FaultCode::ALL[12], FaultCode::HostStall);
 }
 
 #[test]

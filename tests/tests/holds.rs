@@ -135,3 +135,91 @@ fn a_hundred_holds_and_resumes_in_each_carry_never_fault_and_the_path_continues(
     eprintln!("hold/resume cycles: paper-carry {a}, four-arm-carry {b}");
     assert!(a + b >= 150, "only {a} + {b} cycles before the paths ended");
 }
+
+/// Runs `path` with r1's agent stalled once for 40 ms at phase 1 s (longer than the cell's
+/// deadline of 5 periods, shorter than the master's patience with a quiet peer); returns each
+/// agent's exit code and report.
+fn stalled_run(path: &str) -> BTreeMap<String, (Option<i32>, serde_json::Value)> {
+    let cell = Cell::load(workspace_root().join(path)).unwrap();
+    let m = Monitor::hub(cell.name.as_str()).unwrap();
+    let ep = m.endpoint().unwrap().to_string();
+    let procs: Vec<Process> = cell
+        .arms
+        .iter()
+        .map(|a| {
+            let extra: &[&str] = if a.id == "r1" {
+                &["--stall-at", "1.0", "--stall-for", "0.04", "--until", "2.0"]
+            } else {
+                &["--until", "2.0"]
+            };
+            Process::agent(path, a.id.as_str(), &ep, extra).unwrap()
+        })
+        .collect();
+    m.wait_until(RUN, "every arm finished or faulted", |l| {
+        cell.arms.iter().all(|a| {
+            l.status(a.id.as_str()).is_some_and(|(_, s)| {
+                matches!(s, ArmState::Finished | ArmState::Fault { .. })
+                    || (matches!(s, ArmState::Holding { .. }) && any_fault(l, &cell).is_some())
+            })
+        })
+    })
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    m.send(Command::Shutdown).unwrap();
+    procs
+        .into_iter()
+        .map(|p| {
+            let name = p.name().to_string();
+            let (code, out) = p.finish(Duration::from_secs(20));
+            let report = out
+                .lines()
+                .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+                .unwrap_or_else(|| panic!("{name} printed no report: {out}"));
+            (name, (code, report))
+        })
+        .collect()
+}
+
+#[test]
+fn a_host_stall_is_named_and_ridden_out_or_held_as_the_cell_says() {
+    let _serial = serial();
+    // All arms simulated: ridden out by default, and counted.
+    let ends = stalled_run("launch/cells/paper-carry.toml");
+    let (code, r1) = &ends["r1"];
+    assert_eq!(*code, Some(0), "{r1}");
+    assert_eq!(r1["outcome"], "finished", "{r1}");
+    assert!(r1["host_stalls"].as_u64().unwrap() >= 1, "{r1}");
+    assert!(
+        r1["longest_host_stall_ms"].as_f64().unwrap() >= 35.0,
+        "{r1}"
+    );
+    assert_eq!(ends["r2"].0, Some(0), "{}", ends["r2"].1);
+
+    // `on_stall = "hold"`: the stalled arm faults `host_stall` with the stall's length, the
+    // group holds.
+    let root = workspace_root();
+    let text = std::fs::read_to_string(root.join("launch/cells/paper-carry.toml"))
+        .unwrap()
+        .replace(
+            "time_scaling = true",
+            "time_scaling = true\non_stall = \"hold\"",
+        )
+        .replace(
+            "../../agents/robots",
+            root.join("agents/robots").to_str().unwrap(),
+        );
+    let dir = std::env::temp_dir().join(format!("armada-stall-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("paper-carry-hold.toml");
+    std::fs::write(&path, text).unwrap();
+    let ends = stalled_run(path.to_str().unwrap());
+    let (code, r1) = &ends["r1"];
+    assert_eq!(*code, Some(5), "{r1}");
+    assert_eq!(r1["code"], "host_stall", "{r1}");
+    let reason = r1["reason"].as_str().unwrap();
+    assert!(reason.contains("ms late"), "{reason}");
+    let (code, r2) = &ends["r2"];
+    assert_eq!(*code, Some(7), "{r2}");
+    assert_eq!(r2["outcome"], "held", "{r2}");
+    assert_eq!(r2["by"], "r1", "{r2}");
+}

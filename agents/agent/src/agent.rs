@@ -56,6 +56,9 @@ pub struct AgentConfig {
     pub hang_at: Option<f64>,
     /// Fault injection for tests: at this phase time exit the process abruptly (a crash).
     pub crash_at: Option<f64>,
+    /// Fault injection for tests: at this phase time (s) the control loop sleeps once for this
+    /// long (s), as a host that does not run the process would stall it.
+    pub stall_at: Option<(f64, f64)>,
     /// Fault injection for tests: publish a calibration whose base is off by this much (m).
     pub calibration_error: Option<f64>,
     /// Benchmarks: write per-sample timing records to this file at exit ([`crate::timing`]).
@@ -77,6 +80,7 @@ impl AgentConfig {
             linger: Duration::from_secs(30),
             until: None,
             hang_at: None,
+            stall_at: None,
             crash_at: None,
             calibration_error: None,
             timing: None,
@@ -266,6 +270,8 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         delay_ns,
         history: std::collections::VecDeque::with_capacity(crate::ctx::HISTORY),
         first_hold_at: None,
+        stalls: crate::ctx::Stalls::default(),
+        stalled_on_purpose: false,
         cell,
     };
     ctx.out.calibration(&calibration);
@@ -303,6 +309,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         start_timeout: cfg.start_timeout,
         linger: cfg.linger,
         hang_at: cfg.hang_at,
+        stall_at: cfg.stall_at,
         crash_at: cfg.crash_at,
     };
     let exit = control::run(
@@ -327,6 +334,8 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         bad_packets: bad.load(Ordering::Relaxed),
         driver_bad_packets: ctx.driver.bad_packets(),
         first_hold_unix_nanos: ctx.first_hold_at,
+        host_stalls: ctx.stalls.count,
+        longest_host_stall_ms: ctx.stalls.longest_ms,
         phase: ctx.phase,
     };
     let _ = session.close().wait();

@@ -8,6 +8,8 @@ use std::time::{Duration, Instant};
 
 use armada_protocol::{ArmState, Command, FaultCode, GroupCommand};
 
+use armada_motion::OnStall;
+
 use crate::clock::unix_nanos;
 use crate::ctx::{Ctx, Disturbance};
 use crate::events::{Event, Inbox};
@@ -57,6 +59,8 @@ pub(crate) struct LoopSettings {
     pub hang_at: Option<f64>,
     /// Fault injection: at this phase end the run at once, as a crash would.
     pub crash_at: Option<f64>,
+    /// Fault injection: at this phase (s) stall the loop once for this long (s).
+    pub stall_at: Option<(f64, f64)>,
 }
 
 /// How the loop ended.
@@ -213,6 +217,19 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
     if ctx.hung {
         return None;
     }
+    if let Some((at, seconds)) = settings.stall_at
+        && started
+        && ctx.phase >= at
+        && !ctx.stalled_on_purpose
+    {
+        tracing::error!(
+            phase = ctx.phase,
+            seconds,
+            "stalling on purpose (test fault injection)"
+        );
+        ctx.stalled_on_purpose = true;
+        std::thread::sleep(Duration::from_secs_f64(seconds));
+    }
     if let (Some(s), Role::Master(m)) = (ctx.start_at, &mut *role)
         && w < s
     {
@@ -243,6 +260,40 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
     role.brake_pending(ctx);
     ctx.publish_status(false);
     None
+}
+
+/// A tick `late_ns` late for execution time `w`: `deadline` periods or more while the group
+/// moves is a host stall, counted, and a `host_stall` fault when the cell says `hold`.
+fn on_stall(ctx: &mut Ctx, role: &mut Role, late_ns: u64, w: u64) {
+    let limit = u64::from(ctx.deadline) * ctx.period_ns;
+    let moving = ctx.start_at.is_some_and(|s| w >= s) && ctx.group.running();
+    if !moving || late_ns < limit {
+        return;
+    }
+    ctx.stalls.record(late_ns);
+    let ms = late_ns as f64 * 1e-6;
+    match ctx.cell.on_stall {
+        OnStall::Hold => {
+            // The master's path waits for the stall and brakes from where it was commanded
+            // (a follower brakes on its own plan from there: its fault is local).
+            if let Role::Master(m) = role {
+                m.rebase(ctx, w);
+            }
+            ctx.raise(
+                FaultCode::HostStall,
+                format!(
+                    "this agent's control loop ran {ms:.0} ms late (its host did not run it; the \
+                 cell allows {:.0} ms)",
+                    limit as f64 * 1e-6
+                ),
+            );
+            role.brake_pending(ctx);
+        }
+        OnStall::Ride => tracing::warn!(
+            late_ms = ms,
+            "host stall ridden out (on_stall = \"ride\"): the missed periods are computed now"
+        ),
+    }
 }
 
 /// The arms that are not ready, and why if they faulted (a peer that refused to start, e.g.
@@ -324,6 +375,7 @@ pub(crate) fn run(
             // This loop could not run: what peers did not send meanwhile is not their silence.
             ctx.resumed_at = now;
         }
+        on_stall(ctx, role, now.saturating_sub(next), w);
         let t0 = Instant::now();
         if let Some(exit) = tick(ctx, role, w, settings) {
             return exit;
@@ -343,7 +395,14 @@ pub(crate) fn run(
             _ => next + period_ns,
         };
         let now = unix_nanos();
-        if next + 10 * period_ns < now {
+        // Riding out a host stall, the periods missed are computed (up to a second of them):
+        // skipping would make the path jump.
+        let far = if ctx.cell.on_stall == OnStall::Ride && ctx.start_at.is_some() {
+            (1_000_000_000 / period_ns).max(10)
+        } else {
+            10
+        };
+        if next + far * period_ns < now {
             // Far behind (the process was stopped): skip ahead instead of bursting. Only
             // periods of the run count as missed (not waiting for the start).
             let skipped = (now - next) / period_ns;

@@ -146,6 +146,27 @@ pub(crate) struct Ctx {
     pub history: std::collections::VecDeque<(u64, f64)>,
     /// When this agent began its first hold, ns since the epoch.
     pub first_hold_at: Option<u64>,
+    /// Host stalls seen while the group moved.
+    pub stalls: Stalls,
+    /// Fault injection: the one stall asked for has happened.
+    pub stalled_on_purpose: bool,
+}
+
+/// Host stalls an agent saw: its own ticks that ran `deadline` periods late or more.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Stalls {
+    /// How many.
+    pub count: u64,
+    /// The longest, ms.
+    pub longest_ms: f64,
+}
+
+impl Stalls {
+    /// Counts a stall of `late_ns`.
+    pub fn record(&mut self, late_ns: u64) {
+        self.count += 1;
+        self.longest_ms = self.longest_ms.max(late_ns as f64 * 1e-6);
+    }
 }
 
 /// Periods of (execution time, phase) kept to give measured states their phase.

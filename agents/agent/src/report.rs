@@ -62,6 +62,13 @@ pub struct RunReport {
     /// Unix epoch.
     #[serde(default)]
     pub first_hold_unix_nanos: Option<u64>,
+    /// Host stalls seen while the group moved: control periods that ran `deadline` periods
+    /// late or more (the host did not run this process).
+    #[serde(default)]
+    pub host_stalls: u64,
+    /// The longest of them, ms.
+    #[serde(default)]
+    pub longest_host_stall_ms: f64,
     /// Highest phase time reached, s (not finite, written as `null`, for an arm that never
     /// started).
     #[serde(deserialize_with = "null_as_nan")]
@@ -96,6 +103,8 @@ mod tests {
             bad_packets: 0,
             driver_bad_packets: 0,
             first_hold_unix_nanos: None,
+            host_stalls: 0,
+            longest_host_stall_ms: 0.0,
             phase: f64::NEG_INFINITY,
         };
         let text = serde_json::to_string(&r).unwrap();

@@ -42,6 +42,7 @@ struct CellFile {
     time_scaling: bool,
     preview: Option<Spanned<u32>>,
     deadline: Option<Spanned<u32>>,
+    on_stall: Option<Spanned<OnStall>>,
     #[serde(default)]
     arm: Vec<Spanned<ArmFile>>,
     security: Option<Spanned<SecurityFile>>,
@@ -149,6 +150,20 @@ impl Arm {
     }
 }
 
+/// What an agent does when its own host stalled it: its control loop ran `deadline` periods
+/// late or more while the group moved (cell key `on_stall`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OnStall {
+    /// Fault `host_stall` (naming the stall's length): the group holds. The default, and the
+    /// only choice, when any arm is on a real driver (the robot moved on, or stood, without
+    /// its commands).
+    Hold,
+    /// Ride it out: the agent computes the periods it missed and goes on, counting the stall
+    /// in its report. Only for a cell whose arms are all simulated (the default there).
+    Ride,
+}
+
 /// A validated cell.
 #[derive(Debug, Clone)]
 pub struct Cell {
@@ -164,6 +179,8 @@ pub struct Cell {
     pub preview: u32,
     /// Stale-data deadline, in control periods.
     pub deadline: u32,
+    /// What an agent does when its host stalls it.
+    pub on_stall: OnStall,
     /// The arms, in file order.
     pub arms: Vec<Arm>,
     /// Index of the master in `arms`.
@@ -569,6 +586,24 @@ impl Resolver<'_> {
         };
         let order = self.topological_order(&arms, master)?;
         let security = self.security(file.security.as_ref(), name.as_str(), dir)?;
+        let real = arms
+            .iter()
+            .find(|a| !matches!(a.driver, crate::driver::DriverSpec::Sim(_)));
+        let on_stall = match (&file.on_stall, real) {
+            (Some(o), Some(a)) if *o.get_ref() == OnStall::Ride => {
+                return Err(self.err(
+                    Some(o.span().start),
+                    "on_stall",
+                    format!(
+                        "\"ride\" is only for cells whose arms are all simulated; arm {} is on a real driver",
+                        a.id
+                    ),
+                ));
+            }
+            (Some(o), _) => *o.get_ref(),
+            (None, Some(_)) => OnStall::Hold,
+            (None, None) => OnStall::Ride,
+        };
         Ok(Cell {
             name,
             file: self.path.to_path_buf(),
@@ -576,6 +611,7 @@ impl Resolver<'_> {
             time_scaling: file.time_scaling,
             preview,
             deadline,
+            on_stall,
             arms,
             master,
             order,

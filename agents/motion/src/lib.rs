@@ -41,7 +41,7 @@ pub mod plan;
 pub mod pose;
 pub mod trajectory;
 
-pub use cell::{Arm, Cell, LAUNCHER_IDENTITY, Role, Security, Track};
+pub use cell::{Arm, Cell, LAUNCHER_IDENTITY, OnStall, Role, Security, Track};
 pub use driver::{DriverSpec, EgmSpec, RtdeSpec, SimSpec};
 pub use error::{LimitKind, MotionError};
 pub use plan::{ArmPlan, ArmSummary, Plan, plan, plan_with};

@@ -72,6 +72,14 @@ pub fn run(args: &AgentArgs) -> anyhow::Result<()> {
     cfg.linger = seconds(args.linger, "--linger")?;
     cfg.until = args.until;
     cfg.hang_at = args.hang_at;
+    if let (Some(at), Some(seconds)) = (args.stall_at, args.stall_for) {
+        if !(seconds.is_finite() && (0.0..=60.0).contains(&seconds)) {
+            return Err(crate::exit::input(format!(
+                "--stall-for: {seconds} is outside [0, 60] s"
+            )));
+        }
+        cfg.stall_at = Some((at, seconds));
+    }
     cfg.crash_at = args.crash_at;
     cfg.calibration_error = args.calibration_error;
     cfg.timing = args.timing.clone();

@@ -48,6 +48,8 @@ fn report() -> RunReport {
         bad_packets: 0,
         driver_bad_packets: 3,
         first_hold_unix_nanos: Some(1_700_000_000_123_456_789),
+        host_stalls: 1,
+        longest_host_stall_ms: 42.5,
         phase: 2.5,
     }
 }

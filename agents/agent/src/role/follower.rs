@@ -219,8 +219,12 @@ impl Follower {
             let mut s = Schedule::with_rate(0.0, ctx.phase, rate, BRAKE_TIME);
             s.set_rate(0.0, 0.0);
             // From the last period commanded on (the driver has it): the braking continues
-            // the motion without a step.
-            let origin = ctx.history.back().map_or_else(unix_nanos, |(w, _)| *w);
+            // the motion without a step, also after a stall of this loop (then from the next
+            // period to come).
+            let coming = unix_nanos() + ctx.lead_ns;
+            let origin = ctx.history.back().map_or(coming, |(w, _)| {
+                (*w).max(coming.saturating_sub(ctx.period_ns))
+            });
             self.local_brake = Some((s, origin));
         }
     }

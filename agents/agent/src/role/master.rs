@@ -101,6 +101,25 @@ impl Master {
         }
     }
 
+    /// This agent's loop stalled and resumes at execution time `w`: the time law continues
+    /// from the last period it commanded (the phase waits for the stall, rather than jumping
+    /// over it), and the samples already published from `w` on are published again.
+    pub fn rebase(&mut self, ctx: &mut Ctx, w: u64) {
+        let (Some(s), Some(start), Some((last, _))) = (
+            self.schedule.as_mut(),
+            ctx.start_at,
+            ctx.history.back().copied(),
+        ) else {
+            return;
+        };
+        let by = seconds_between(last + ctx.period_ns, w);
+        if by <= 0.0 {
+            return;
+        }
+        s.delay_from(seconds_between(start, w), by);
+        self.republish_window(ctx, w);
+    }
+
     /// A resume: refused while an arm is gone or faulted; otherwise the time law ramps back
     /// to the group's speed.
     pub fn resume(&mut self, ctx: &mut Ctx) -> bool {
