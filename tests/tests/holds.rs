@@ -104,17 +104,21 @@ fn hold_resume(path: &str, cycles: usize, seed: u64) -> usize {
                 .into_iter()
                 .map(|(_, p)| (p.stamp.unix_nanos, p.stamp.phase_time))
                 .collect();
-            let mut prev: Option<(u64, f64)> = None;
-            for (&w, &phase) in &by_time {
-                if let Some((pw, pp)) = prev {
-                    let dt = (w - pw) as f64 * 1e-9;
-                    assert!(
-                        phase >= pp - 1e-9 && phase - pp <= dt * (1.0 + 1e-6) + 1e-9,
-                        "{path} (seed {seed}): {} jumps from phase {pp} to {phase} in {dt} s",
-                        a.id
+            let times: Vec<(u64, f64)> = by_time.into_iter().collect();
+            for (i, pair) in times.windows(2).enumerate() {
+                let ((pw, pp), (w, phase)) = (pair[0], pair[1]);
+                let dt = (w - pw) as f64 * 1e-9;
+                if phase < pp - 1e-9 || phase - pp > dt * (1.0 + 1e-6) + 1e-9 {
+                    let around: Vec<String> = times[i.saturating_sub(6)..(i + 6).min(times.len())]
+                        .iter()
+                        .map(|(w, p)| format!("{:.4}: {p:.6}", (*w % 100_000_000_000) as f64 * 1e-9))
+                        .collect();
+                    panic!(
+                        "{path} (seed {seed}): {} jumps from phase {pp} to {phase} in {dt} s; around it (s mod 100: phase): {}",
+                        a.id,
+                        around.join(", ")
                     );
                 }
-                prev = Some((w, phase));
             }
         }
     });

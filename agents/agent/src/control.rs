@@ -274,11 +274,9 @@ fn on_stall(ctx: &mut Ctx, role: &mut Role, late_ns: u64, w: u64) {
     let ms = late_ns as f64 * 1e-6;
     match ctx.cell.on_stall {
         OnStall::Hold => {
-            // The master's path waits for the stall and brakes from where it was commanded
-            // (a follower brakes on its own plan from there: its fault is local).
-            if let Role::Master(m) = role {
-                m.rebase(ctx, w);
-            }
+            // The group brakes: the master along the path it published (its arm catches up
+            // with it, where the followers went), a stalled follower on its own plan from
+            // where it was commanded (its fault is local).
             ctx.raise(
                 FaultCode::HostStall,
                 format!(

@@ -141,19 +141,6 @@ impl Schedule {
         self.len += 1;
     }
 
-    /// From wall time `w` on, the law continues as it was at `w - by` (the phase waits `by`
-    /// seconds: a host stall the group is not to jump over), at the rate it had then.
-    pub fn delay_from(&mut self, w: f64, by: f64) {
-        let earlier = w - by.max(0.0);
-        let phase = self.phase(earlier);
-        let rate = self.rate(earlier);
-        self.set_rate(w, rate);
-        let last = self.len - 1;
-        self.segments[last].anchor_phase = phase;
-        self.segments[last].r0 = rate;
-        self.segments[last].ramp = 0.0;
-    }
-
     /// Whether the rate is (and stays) zero from `w` on.
     pub fn stopped(&self, w: f64) -> bool {
         self.target_rate() == 0.0 && self.rate(w) == 0.0
@@ -220,18 +207,6 @@ mod tests {
             assert!(p >= last - 1e-12);
             last = p;
         }
-    }
-
-    #[test]
-    fn a_delay_continues_where_the_law_was_earlier() {
-        let mut s = Schedule::new(0.0, 0.0, 0.4);
-        s.delay_from(2.0, 0.5);
-        assert!((s.phase(1.9) - 1.9).abs() < 1e-12);
-        assert!((s.phase(2.0) - 1.5).abs() < 1e-12);
-        assert!((s.phase(3.0) - 2.5).abs() < 1e-12);
-        // Braking after it starts from the delayed phase.
-        s.set_rate(3.0, 0.0);
-        assert!((s.phase(4.0) - 2.7).abs() < 1e-12);
     }
 
     #[test]

@@ -706,7 +706,11 @@ fn on_stall_defaults_to_ride_for_simulated_cells_and_hold_with_a_real_driver() {
     use armada_motion::OnStall;
     let cell = load("stall-sim", &arm("a", TASK)).unwrap();
     assert_eq!(cell.on_stall, OnStall::Ride);
-    let cell = load("stall-hold", &format!("on_stall = \"hold\"\n{}", arm("a", TASK))).unwrap();
+    let cell = load(
+        "stall-hold",
+        &format!("on_stall = \"hold\"\n{}", arm("a", TASK)),
+    )
+    .unwrap();
     assert_eq!(cell.on_stall, OnStall::Hold);
     let cell = with_driver("stall-egm", r#"{ kind = "egm", listen = "0.0.0.0:6511" }"#).unwrap();
     assert_eq!(cell.on_stall, OnStall::Hold);
@@ -722,9 +726,15 @@ fn on_stall_defaults_to_ride_for_simulated_cells_and_hold_with_a_real_driver() {
         ),
     );
     assert_eq!((line, key.as_str()), (Some(3), "on_stall"), "{detail}");
-    assert!(detail.contains("real driver") && detail.contains('a'), "{detail}");
+    assert!(
+        detail.contains("real driver") && detail.contains('a'),
+        "{detail}"
+    );
     // An unknown choice is a syntax error naming the value.
-    match load("stall-rebase", &format!("on_stall = \"later\"\n{}", arm("a", TASK))) {
+    match load(
+        "stall-rebase",
+        &format!("on_stall = \"later\"\n{}", arm("a", TASK)),
+    ) {
         Err(e) => assert!(e.to_string().contains("later"), "{e}"),
         Ok(_) => panic!("on_stall = \"later\" was accepted"),
     }

@@ -81,43 +81,32 @@ impl Master {
             factor = s.factor,
             "group slowed on request"
         );
+        let from = self.change_from(ctx);
         if let (Some(sched), Some(start)) = (self.schedule.as_mut(), ctx.start_at)
             && ctx.group.running()
         {
-            let from = ctx.changeable_from(unix_nanos());
             sched.set_rate(seconds_between(start, from), s.factor);
-            self.republish_window(ctx, from);
         }
     }
 
-    /// A hold began: the group's time law brakes to rate 0 along the path, and the preview
-    /// window is published again so every follower brakes with it. The braking begins after
-    /// the commands every arm may already have given its driver (the cell's largest lead).
+    /// The first execution time a change of the time law may take effect from: the first
+    /// one not yet published. Published samples are commitments, never published again in
+    /// another version (a follower that missed the new version, dropped on a congested link,
+    /// would follow the old one), and every arm may already have commanded its driver up to
+    /// its lead ([`Ctx::changeable_from`]).
+    fn change_from(&self, ctx: &Ctx) -> u64 {
+        let now = ctx.changeable_from(unix_nanos());
+        self.published_until
+            .map_or(now, |p| (p + ctx.period_ns).max(now))
+    }
+
+    /// A hold began: the group's time law brakes to rate 0 along the path from the first
+    /// execution time not yet published, so every follower brakes with it.
     pub fn brake(&mut self, ctx: &mut Ctx) {
+        let from = self.change_from(ctx);
         if let (Some(s), Some(start)) = (self.schedule.as_mut(), ctx.start_at) {
-            let from = ctx.changeable_from(unix_nanos());
             s.set_rate(seconds_between(start, from), 0.0);
-            self.republish_window(ctx, from);
         }
-    }
-
-    /// This agent's loop stalled and resumes at execution time `w`: the time law continues
-    /// from the last period it commanded (the phase waits for the stall, rather than jumping
-    /// over it), and the samples already published from `w` on are published again.
-    pub fn rebase(&mut self, ctx: &mut Ctx, w: u64) {
-        let (Some(s), Some(start), Some((last, _))) = (
-            self.schedule.as_mut(),
-            ctx.start_at,
-            ctx.history.back().copied(),
-        ) else {
-            return;
-        };
-        let by = seconds_between(last + ctx.period_ns, w);
-        if by <= 0.0 {
-            return;
-        }
-        s.delay_from(seconds_between(start, w), by);
-        self.republish_window(ctx, w);
     }
 
     /// A resume: refused while an arm is gone or faulted; otherwise the time law ramps back
@@ -127,10 +116,9 @@ impl Master {
             tracing::warn!("resume refused: an arm is gone or faulted");
             return false;
         }
+        let from = self.change_from(ctx);
         if let (Some(s), Some(start)) = (self.schedule.as_mut(), ctx.start_at) {
-            let from = ctx.changeable_from(unix_nanos());
             s.set_rate(seconds_between(start, from), self.speed_cap);
-            self.republish_window(ctx, from);
         }
         true
     }
@@ -152,19 +140,6 @@ impl Master {
             .saturating_sub(ctx.lead_ns)
             .div_ceil(ctx.period_ns);
         u64::from(ctx.preview) + extra
-    }
-
-    /// Republishes the planned samples already published from execution time `from` on (the
-    /// time law changed from there).
-    fn republish_window(&mut self, ctx: &mut Ctx, from: u64) {
-        let (Some(start), Some(until)) = (ctx.start_at, self.published_until) else {
-            return;
-        };
-        let mut w = start + from.saturating_sub(start).div_ceil(ctx.period_ns) * ctx.period_ns;
-        while w <= until {
-            self.publish_planned_at(ctx, w);
-            w += ctx.period_ns;
-        }
     }
 
     /// The planned sample for execution time `w`.
