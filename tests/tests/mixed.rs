@@ -171,25 +171,13 @@ fn four_arm_carry_on_egm_rtde_and_sim_arms_is_as_close_as_all_sim_only_when_comm
     eprintln!("largest errors (mm): all sim {all_sim:?}");
     eprintln!("  mixed, commanded ahead by each delay: {ahead:?}");
     eprintln!("  mixed, no delay declared: {behind:?}");
-    // The RMS error within 0.2 mm of the all-sim run's; the largest within 0.5 mm (a
-    // moment's scheduling stall of one of the three emulators on two shared cores shows as a
-    // spike of a few tenths).
     for (sim, mixed) in all_sim.iter().zip(&ahead) {
         assert_eq!(sim.arm, mixed.arm);
-        for c in 0..3 {
-            let d = (mixed.rms[c] - sim.rms[c]).abs();
-            assert!(
-                d <= 0.2,
-                "{} axis {c} RMS: {mixed:?} against {sim:?}",
-                sim.arm
-            );
-            let d = mixed.max[c].abs() - sim.max[c].abs();
-            assert!(
-                d <= 0.5,
-                "{} axis {c} max: {mixed:?} against {sim:?}",
-                sim.arm
-            );
-        }
+        crate::drivers::close_to_sim(
+            &format!("{} in the mixed cell", mixed.arm),
+            (mixed.max, mixed.rms),
+            (sim.max, sim.rms),
+        );
     }
     assert!(
         worst(&behind) > worst(&ahead) + 0.5,

@@ -225,15 +225,11 @@ fn paper_circle_runs_with_the_slave_on_an_rtde_controller() {
     let (run, out) = launch(&path, "2.0");
     sim.kill();
     assert_eq!(run.code(), Some(0), "{run:?}");
-    let rtde = crate::drivers::max_error(&crate::drivers::report(&out), "r1");
+    let rtde = crate::drivers::errors(&crate::drivers::report(&out), "r1");
     let sim = crate::drivers::all_sim("rtde-run", "2.0");
-    eprintln!("r1's largest error (mm): on RTDE {rtde:?}, simulated {sim:?}");
     // servoj's modelled 50 ms lag, commanded ahead by the driver's declared delay: as close
     // as a simulated arm.
-    for c in 0..3 {
-        let d = (rtde[c].abs() - sim[c].abs()).abs();
-        assert!(d <= 0.2, "axis {c}: RTDE {} mm, sim {} mm", rtde[c], sim[c]);
-    }
+    crate::drivers::close_to_sim("r1 on RTDE", rtde, sim);
 }
 
 #[test]

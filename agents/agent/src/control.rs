@@ -230,8 +230,10 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
         ctx.stalled_on_purpose = true;
         std::thread::sleep(Duration::from_secs_f64(seconds));
     }
+    // Before its own start, the master publishes for a follower that leads further ahead.
     if let (Some(s), Role::Master(m)) = (ctx.start_at, &mut *role)
         && w < s
+        && ctx.lead_max_ns > ctx.lead_ns
     {
         m.publish_ahead(ctx, w, s);
     }
