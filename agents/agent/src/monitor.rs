@@ -148,7 +148,6 @@ fn stream(capacity: usize) -> (Keep, Inbox) {
 
 /// Watches a cell and sends it commands.
 pub struct Monitor {
-    session: zenoh::Session,
     cell: CellName,
     endpoint: Option<String>,
     log: Arc<Mutex<Log>>,
@@ -158,6 +157,11 @@ pub struct Monitor {
     _subscriber: zenoh::pubsub::Subscriber<()>,
     _liveliness: zenoh::pubsub::Subscriber<()>,
     issuer: String,
+    // Last, so that it drops last: the publisher and subscribers above are undeclared before
+    // the session closes. Closing first empties the session's table of the peers' key
+    // expressions while their data still arrives for the subscriber, and Zenoh logs every
+    // such sample as an error ("Remote resource … not found").
+    session: zenoh::Session,
 }
 
 impl Monitor {
@@ -220,8 +224,29 @@ impl Monitor {
         Monitor::open_keeping(cell, options, Keep::Log)
     }
 
+    /// A monitor (as [`Monitor::open`]) whose log keeps only the messages on `key_expr`, a key
+    /// expression inside the cell (from [`armada_protocol::key`], e.g. every arm's `status`):
+    /// a short-lived tool then asks the agents for none of their telemetry.
+    pub fn open_on(
+        cell: &str,
+        options: &ZenohOptions,
+        key_expr: &str,
+    ) -> Result<Monitor, AgentError> {
+        Monitor::open_on_keeping(cell, options, Some(key_expr), Keep::Log)
+    }
+
     fn open_keeping(cell: &str, options: &ZenohOptions, keep: Keep) -> Result<Monitor, AgentError> {
+        Monitor::open_on_keeping(cell, options, None, keep)
+    }
+
+    fn open_on_keeping(
+        cell: &str,
+        options: &ZenohOptions,
+        key_expr: Option<&str>,
+        keep: Keep,
+    ) -> Result<Monitor, AgentError> {
         let cell = CellName::new(cell)?;
+        let watched = key_expr.map_or_else(|| key::cell_wildcard(&cell), str::to_string);
         let session = options.open()?;
         let log = Arc::new(Mutex::new(Log::default()));
         let sink = log.clone();
@@ -230,7 +255,7 @@ impl Monitor {
             Keep::Log => None,
         };
         let subscriber = session
-            .declare_subscriber(key::cell_wildcard(&cell))
+            .declare_subscriber(watched)
             .callback(move |sample| {
                 let at = unix_nanos();
                 let bytes = sample.payload().to_bytes();
@@ -289,7 +314,6 @@ impl Monitor {
             .wait()
             .map_err(zenoh_err("declaring the command publisher"))?;
         Ok(Monitor {
-            session,
             cell,
             endpoint: None,
             log,
@@ -299,6 +323,7 @@ impl Monitor {
             _subscriber: subscriber,
             _liveliness: liveliness,
             issuer: format!("monitor@{}", std::process::id()),
+            session,
         })
     }
 
