@@ -239,6 +239,22 @@ struct Resolver<'a> {
 }
 
 impl Resolver<'_> {
+    /// Whether this is the process's first warning about `key` of this file: a process that
+    /// loads a cell more than once (the launcher does) says the same thing once.
+    fn first_warning(&self, key: &str) -> bool {
+        static WARNED: std::sync::Mutex<Vec<(PathBuf, String)>> = std::sync::Mutex::new(Vec::new());
+        let mut warned = match WARNED.lock() {
+            Ok(w) => w,
+            Err(p) => p.into_inner(),
+        };
+        let this = (self.path.to_path_buf(), key.to_string());
+        if warned.contains(&this) {
+            return false;
+        }
+        warned.push(this);
+        true
+    }
+
     fn line(&self, offset: usize) -> usize {
         line_col(self.text, offset).0
     }
@@ -281,13 +297,14 @@ impl Resolver<'_> {
         let (iso, notes) = spec
             .to_isometry()
             .map_err(|d| self.err(Some(offset), key, d))?;
-        if notes.orthonormality_error > ORTHONORMAL_WARN {
+        if notes.orthonormality_error > ORTHONORMAL_WARN && self.first_warning(key) {
             tracing::warn!(
-                file = %self.path.display(),
-                line = self.line(offset),
-                key,
-                error = notes.orthonormality_error,
-                "rotation matrix was re-orthonormalised"
+                "{}:{}: {key}: the rotation matrix is {:.4} off orthonormal (|RᵀR − I|); \
+                 using the nearest rotation, which changes its entries by at most {:.4}",
+                self.path.display(),
+                self.line(offset),
+                notes.orthonormality_error,
+                notes.largest_change
             );
         }
         Ok(iso)

@@ -23,6 +23,9 @@ pub struct PoseSpec {
 pub struct PoseNotes {
     /// How far the given rotation matrix was from orthonormal (Frobenius norm of RᵀR − I).
     pub orthonormality_error: f64,
+    /// The largest change of any entry of the rotation matrix by re-orthonormalising it (0
+    /// when the pose was not a matrix).
+    pub largest_change: f64,
 }
 
 /// Matrix rotations further than this from orthonormal are re-orthonormalised with a warning.
@@ -33,6 +36,7 @@ impl PoseSpec {
     pub fn to_isometry(&self) -> Result<(Isometry3<f64>, PoseNotes), String> {
         let mut notes = PoseNotes {
             orthonormality_error: 0.0,
+            largest_change: 0.0,
         };
         if let Some(m) = &self.matrix {
             if self.xyz.is_some() || self.rpy.is_some() || self.quat.is_some() {
@@ -56,6 +60,7 @@ impl PoseSpec {
             );
             let (rot, err) = orthonormalise(&r)?;
             notes.orthonormality_error = err;
+            notes.largest_change = (rot.to_rotation_matrix().into_inner() - r).abs().max();
             let t = Translation3::new(m[0][3], m[1][3], m[2][3]);
             return Ok((Isometry3::from_parts(t, rot), notes));
         }
