@@ -5,8 +5,17 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 /// armada: cooperative multi-arm robot motion over Zenoh.
+///
+/// A cell file names the arms, their bases and tools, the master's path and how every other
+/// arm is coupled to its leader. `armada plan` checks and plans a cell offline; `armada launch`
+/// runs it, one agent process per arm, and records and reports the run; `armada command` and
+/// `armada disturb` act on a running cell and say which arms acted. `fk`, `ik` and `calibrate`
+/// answer kinematics and calibration questions without a cell.
+///
+/// Exit statuses: 0 success, 1 other failure, 2 invalid input, 3 unreachable pose, 4 failed
+/// preflight, 5 an agent faulted, 6 a launched arm failed, 7 an arm did not acknowledge.
 #[derive(Debug, Parser)]
-#[command(name = "armada", version, about, long_about = None, propagate_version = true)]
+#[command(name = "armada", version, propagate_version = true)]
 pub struct Cli {
     /// More log output on stderr (-v info, -vv debug, -vvv trace); ARMADA_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
@@ -30,7 +39,8 @@ pub enum Command {
     Calibrate(crate::cmd::calibrate::CalibrateArgs),
     /// Run one arm of a cell as an agent process (what `armada launch` starts per arm).
     Agent(AgentArgs),
-    /// Push one arm of a running cell off its plan (an external disturbance, a jog).
+    /// Push one arm of a running cell off its plan (an external disturbance, a jog) and wait
+    /// until its measured pose shows the push.
     Disturb(DisturbArgs),
     /// Run a whole cell: one agent process per arm, supervised, recorded and reported.
     Launch(LaunchArgs),
@@ -38,7 +48,8 @@ pub enum Command {
     Report(ReportArgs),
     /// Benchmarks that run real agent processes (latency, scale, soak).
     Bench(BenchArgs),
-    /// Send a group command (hold, resume, shutdown) to a running cell.
+    /// Send a group command (hold, resume, shutdown) to a running cell and wait until every
+    /// arm shows that it acted on it.
     #[command(name = "command")]
     Group(crate::cmd::command::CommandArgs),
     /// Write a development CA and one TLS certificate per arm and for the launcher, for a cell
@@ -289,6 +300,10 @@ pub struct DisturbArgs {
     /// How long the push lasts, s.
     #[arg(long, value_name = "SECONDS", default_value_t = 1.0)]
     pub duration: f64,
+    /// How long to wait for the arm's agent to be in reach, and then for its measured TCP to
+    /// leave its plan by a quarter of the push, s.
+    #[arg(long, value_name = "SECONDS", default_value_t = 3.0)]
+    pub timeout: f64,
     /// Zenoh options.
     #[command(flatten)]
     pub zenoh: ZenohArgs,

@@ -9,6 +9,7 @@
 //! | 4 | `armada plan`: the cell is valid but fails preflight (reach, limits, branch flip) |
 //! | 5 | `armada agent`: the arm or its group faulted (the report on stdout says why) |
 //! | 6 | `armada launch`: an arm failed (the message names it and why); the others held first |
+//! | 7 | `armada command`, `armada disturb`: an addressed arm was not in reach or did not show that it acted within `--timeout` (the message names it) |
 
 use armada_agent::AgentError;
 use armada_figures::FiguresError;
@@ -25,6 +26,8 @@ pub const PREFLIGHT: u8 = 4;
 pub const FAULTED: u8 = 5;
 /// A launched arm failed.
 pub const ARM_FAILED: u8 = 6;
+/// An addressed arm did not acknowledge a command.
+pub const NOT_ACKNOWLEDGED: u8 = 7;
 
 /// Bad input from the user, with a message naming the file, line or field.
 #[derive(Debug)]
@@ -55,26 +58,31 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
         {
             return ARM_FAILED;
         }
+        if cause
+            .downcast_ref::<crate::cmd::command::NotAcknowledged>()
+            .is_some()
+        {
+            return NOT_ACKNOWLEDGED;
+        }
         if cause.downcast_ref::<InputError>().is_some() {
             return INVALID_INPUT;
         }
-        if let Some(
-            AgentError::Certificate { .. }
-            | AgentError::CertificatesExist { .. }
-            | AgentError::CertificateName { .. }
-            | AgentError::InsecureEndpoint { .. }
-            | AgentError::UnknownIdentity { .. },
-        ) = cause.downcast_ref::<AgentError>()
-        {
-            return INVALID_INPUT;
+        match cause.downcast_ref::<AgentError>() {
+            Some(
+                AgentError::UnknownArm { .. }
+                | AgentError::Certificate { .. }
+                | AgentError::CertificatesExist { .. }
+                | AgentError::CertificateName { .. }
+                | AgentError::InsecureEndpoint { .. }
+                | AgentError::UnknownIdentity { .. }
+                | AgentError::ZenohOption { .. },
+            ) => return INVALID_INPUT,
+            // Transparent: the cell's error is not a cause of its own in the chain.
+            Some(AgentError::Cell(m)) => return motion_code(m),
+            _ => {}
         }
         if let Some(m) = cause.downcast_ref::<MotionError>() {
-            return match m {
-                MotionError::Unreachable { .. }
-                | MotionError::Limit { .. }
-                | MotionError::BranchFlip { .. } => PREFLIGHT,
-                _ => INVALID_INPUT,
-            };
+            return motion_code(m);
         }
         // A figure that cannot be written: its directory or file is the user's `--out`.
         if let Some(FiguresError::Io { .. }) = cause.downcast_ref::<FiguresError>() {
@@ -92,6 +100,16 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
     1
 }
 
+/// A cell that fails preflight, or any other error of a cell file (its contents are input).
+fn motion_code(m: &MotionError) -> u8 {
+    match m {
+        MotionError::Unreachable { .. }
+        | MotionError::Limit { .. }
+        | MotionError::BranchFlip { .. } => PREFLIGHT,
+        _ => INVALID_INPUT,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -105,5 +123,15 @@ mod tests {
         .context("writing the plan's figures");
         assert_eq!(code_for(&err), INVALID_INPUT);
         assert_eq!(code_for(&anyhow::anyhow!("something else")), 1);
+    }
+
+    #[test]
+    fn an_arm_the_cell_lacks_is_invalid_input() {
+        let err = anyhow::Error::new(AgentError::UnknownArm {
+            arm: "r9".into(),
+            cell: "launch/cells/paper-circle.toml".into(),
+            arms: vec!["r2".into(), "r1".into()],
+        });
+        assert_eq!(code_for(&err), INVALID_INPUT);
     }
 }

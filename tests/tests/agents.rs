@@ -540,9 +540,12 @@ fn armada_command_holds_and_resumes_a_running_group() {
         assert_eq!(code, Some(0), "{out}");
     }
     // Nobody in reach: an error, not a silent success.
-    let out = armada_e2e::run_armada(&["command", "resume", "--cell", path, "--wait", "0.3"], RUN)
-        .unwrap();
-    assert_eq!(out.code(), Some(1), "{out:?}");
+    let out = armada_e2e::run_armada(
+        &["command", "resume", "--cell", path, "--timeout", "0.3"],
+        RUN,
+    )
+    .unwrap();
+    assert_eq!(out.code(), Some(7), "{out:?}");
     assert!(out.stderr.contains("no agent"), "{}", out.stderr);
 }
 

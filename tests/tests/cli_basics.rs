@@ -15,9 +15,16 @@ fn version_and_help() {
 
     let h = run_armada(&["--help"], T).unwrap();
     assert_eq!(h.code(), Some(0));
-    for sub in ["fk", "ik"] {
+    for sub in ["fk", "ik", "plan", "launch", "command", "disturb"] {
         assert!(h.stdout.contains(sub), "help lacks `{sub}`: {}", h.stdout);
     }
+    // A description of what the tool does today, with its exit statuses.
+    assert!(!h.stdout.contains("as they land"), "{}", h.stdout);
+    assert!(
+        h.stdout.contains("7 an arm did not acknowledge"),
+        "{}",
+        h.stdout
+    );
 }
 
 #[test]

@@ -4,6 +4,7 @@
 mod agents;
 mod cli_basics;
 mod cli_calibrate;
+mod cli_commands;
 mod cli_kinematics;
 mod cli_plan;
 mod drivers;

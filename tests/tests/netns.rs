@@ -290,8 +290,9 @@ fn hold_bound(cell: &Cell, arm: &str) -> f64 {
     f64::from(periods) * cell.period + 0.1
 }
 
-/// `armada command ACTION` from `host`, connected to every agent over the cell network.
-fn command(net: &Hosts, host: &str, action: &[&str]) -> String {
+/// `armada command ACTION` from `host`, connected to every agent over the cell network; checks
+/// that it exits with `code` (0: every arm acted; 7: not every arm did).
+fn command(net: &Hosts, host: &str, action: &[&str], code: i32) -> String {
     let mut args = vec!["command"];
     args.extend_from_slice(action);
     args.extend(["--cell", CELL]);
@@ -300,7 +301,7 @@ fn command(net: &Hosts, host: &str, action: &[&str]) -> String {
         args.extend(["--connect", ep.as_str()]);
     }
     let out = run_armada_in(&net.host(host).unwrap().ns, &args, T).unwrap();
-    assert_eq!(out.code(), Some(0), "armada {args:?}: {out:?}");
+    assert_eq!(out.code(), Some(code), "armada {args:?}: {out:?}");
     out.stdout
 }
 
@@ -465,8 +466,9 @@ fn a_cut_link_holds_both_arms_and_nothing_moves_after_it_is_restored() {
         }
     });
     // An explicit resume, sent from h1 across the restored link to both agents, is refused:
-    // both arms faulted, and a fault is final for the run (DEPLOYMENT.md §5).
-    let sent = command(&net, "h1", &["resume"]);
+    // both arms faulted, and a fault is final for the run (DEPLOYMENT.md §5): no arm
+    // acknowledges it.
+    let sent = command(&net, "h1", &["resume"], 7);
     assert!(reached_both(&sent), "{sent}");
     std::thread::sleep(Duration::from_millis(800));
     g.monitor.with_log(|l| {
@@ -499,7 +501,7 @@ fn an_operator_hold_across_hosts_stops_both_arms_until_resumed() {
         None,
     );
     g.wait_running_past(0.3);
-    let sent = command(&net, "h1", &["hold", "--reason", "netns test hold"]);
+    let sent = command(&net, "h1", &["hold", "--reason", "netns test hold"], 0);
     assert!(reached_both(&sent), "{sent}");
     g.monitor
         .wait_until(Duration::from_secs(2), "both hold", |l| {
@@ -518,7 +520,7 @@ fn an_operator_hold_across_hosts_stops_both_arms_until_resumed() {
     });
     assert!(phase < 2.0, "the hold came too late to test: phase {phase}");
     // Resumed from the other host, both arms move again and finish the run.
-    let sent = command(&net, "h2", &["resume"]);
+    let sent = command(&net, "h2", &["resume"], 0);
     assert!(reached_both(&sent), "{sent}");
     g.monitor
         .wait_until(T, "both finished", |l| {

@@ -1,16 +1,12 @@
-//! `armada agent` and `armada disturb`.
+//! `armada agent`, and the Zenoh options every networked subcommand shares.
 
 use std::os::unix::process::CommandExt as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use armada_agent::{
-    AGENT_ZENOH_RUNTIME, AgentConfig, Monitor, Outcome, SessionSecurity, ZenohOptions,
-};
-use armada_protocol::{ArmId, Command};
+use armada_agent::{AGENT_ZENOH_RUNTIME, AgentConfig, Outcome, ZenohOptions};
 
-use super::parse;
-use crate::cli::{AgentArgs, DisturbArgs, ZenohArgs};
+use crate::cli::{AgentArgs, ZenohArgs};
 use crate::exit::input;
 
 /// The Zenoh options of a subcommand.
@@ -107,39 +103,3 @@ impl std::fmt::Display for Faulted {
 }
 
 impl std::error::Error for Faulted {}
-
-/// Sends a disturbance command to a running cell.
-pub fn disturb(args: &DisturbArgs) -> anyhow::Result<()> {
-    let cell = armada_motion::Cell::load(&args.cell)?;
-    if cell.arm(&args.arm).is_none() {
-        return Err(input(format!(
-            "--arm: `{}` is not an arm of {}",
-            args.arm,
-            args.cell.display()
-        )));
-    }
-    let offset = parse::numbers(&args.offset, "--offset")?;
-    let [x, y, z] = offset[..] else {
-        return Err(input("--offset: expected x,y,z"));
-    };
-    if !(args.duration.is_finite() && args.duration > 0.0) {
-        return Err(input(format!(
-            "--duration: {} s must be positive",
-            args.duration
-        )));
-    }
-    let mut options = zenoh_options(&args.zenoh);
-    // A secured cell: the operator's identity (the launcher's certificate).
-    options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
-    let monitor = Monitor::open(cell.name.as_str(), &options)?;
-    // Give the session a moment to meet its peers before publishing.
-    std::thread::sleep(Duration::from_millis(500));
-    monitor.send(Command::Disturb {
-        arm: ArmId::new(args.arm.clone())?,
-        offset: [x, y, z],
-        duration: args.duration,
-    })?;
-    std::thread::sleep(Duration::from_millis(200));
-    println!("disturbance sent to {}", args.arm);
-    Ok(())
-}

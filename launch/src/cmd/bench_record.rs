@@ -108,12 +108,15 @@ pub fn record(a: &RecordBenchArgs) -> anyhow::Result<()> {
     let done = recorder.finish(&meta)?;
     let (rss, hwm) = memory_kib();
     println!(
-        "after the report: VmRSS {:.1} MiB, VmHWM {:.1} MiB; {count} messages, {} slaves \
-         compared over {} samples, {:.1} s",
+        "after the report: VmRSS {:.1} MiB, VmHWM {:.1} MiB; {count} messages, {} \
+         compared over {}, {:.1} s",
         rss as f64 / 1024.0,
         hwm as f64 / 1024.0,
-        done.slaves.len(),
-        done.slaves.first().map_or(0, |s| s.samples),
+        super::count(done.slaves.len() as u64, "slave"),
+        super::count(
+            done.slaves.first().map_or(0, |s| s.samples) as u64,
+            "sample"
+        ),
         started.elapsed().as_secs_f64()
     );
     if temporary {

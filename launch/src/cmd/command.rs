@@ -1,11 +1,13 @@
-//! `armada command`: an operator's group command (hold, resume, shutdown) to a running cell.
+//! `armada command`: an operator's group command (hold, resume, shutdown) to a running cell,
+//! and what `armada command` and `armada disturb` share: finding the addressed arms in reach
+//! and saying which of them showed that they acted.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use armada_agent::Monitor;
-use armada_protocol::Command;
+use armada_agent::{Log, Monitor, SessionSecurity, unix_nanos};
+use armada_protocol::{ArmState, Command, Stream, key};
 use clap::{Args, ValueEnum};
 
 use super::agent::zenoh_options;
@@ -21,6 +23,16 @@ pub enum Action {
     Resume,
     /// Every agent stops and exits (`Command::Shutdown`).
     Shutdown,
+}
+
+impl Action {
+    fn name(self) -> &'static str {
+        match self {
+            Action::Hold => "hold",
+            Action::Resume => "resume",
+            Action::Shutdown => "shutdown",
+        }
+    }
 }
 
 /// `armada command`.
@@ -39,67 +51,168 @@ pub struct CommandArgs {
         default_value = "operator hold (armada command)"
     )]
     pub reason: String,
-    /// How long to wait for every arm's agent to be in reach before sending, s.
-    #[arg(long, value_name = "SECONDS", default_value_t = 3.0)]
-    pub wait: f64,
+    /// How long to wait for every arm's agent to be in reach, and then for each to show that
+    /// it acted (hold: its status says holding; resume: running; shutdown: its agent left), s.
+    #[arg(long, value_name = "SECONDS", default_value_t = 3.0, alias = "wait")]
+    pub timeout: f64,
     /// Zenoh options: connect to the agents (or a launcher or router that reaches them).
     #[command(flatten)]
     pub zenoh: ZenohArgs,
 }
 
-/// Sends the command once every arm is in reach (or `--wait` is over) and prints which arms it
-/// reached; an error (exit 1) if none was.
+/// Not every addressed arm showed that it acted on a command (exit status 7); the message
+/// names the arms that did not.
+#[derive(Debug)]
+pub struct NotAcknowledged(pub String);
+
+impl std::fmt::Display for NotAcknowledged {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for NotAcknowledged {}
+
+/// `--timeout` as a duration.
+pub(crate) fn timeout(v: f64) -> anyhow::Result<Duration> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(Duration::from_secs_f64(v))
+    } else {
+        Err(input(format!(
+            "--timeout: {v} is not a duration in seconds"
+        )))
+    }
+}
+
+/// Waits until every one of `arms` is in reach (its liveliness token seen), at most `timeout`;
+/// returns those that are. Peers do not relay, so an arm whose token we see is one we talk to.
+pub(crate) fn in_reach(monitor: &Monitor, arms: &[String], timeout: Duration) -> Vec<String> {
+    let _ = monitor.wait_until(timeout, "every arm in reach", |l| {
+        arms.iter().all(|a| l.alive.contains(a))
+    });
+    monitor.with_log(|l| {
+        arms.iter()
+            .filter(|a| l.alive.contains(*a))
+            .cloned()
+            .collect()
+    })
+}
+
+/// The error (exit status 7) for the arms of `silent`, which did not show that they acted on
+/// `what` within `timeout`.
+pub(crate) fn not_acknowledged(what: &str, silent: &[String], timeout: Duration) -> anyhow::Error {
+    anyhow::Error::new(NotAcknowledged(format!(
+        "{what}: no acknowledgement within {} s from {}",
+        timeout.as_secs_f64(),
+        silent.join(", ")
+    )))
+}
+
+/// The latest status of `arm` received after `since` (ns since the epoch).
+fn status_since(l: &Log, arm: &str, since: u64) -> Option<ArmState> {
+    l.status(arm)
+        .filter(|(at, _)| *at >= since)
+        .map(|(_, s)| s.clone())
+}
+
+/// Whether `arm` showed, after `sent` (ns since the epoch), that it acted on `action`.
+fn acted(l: &Log, arm: &str, action: Action, sent: u64) -> bool {
+    match action {
+        Action::Hold => matches!(status_since(l, arm, sent), Some(ArmState::Holding { .. })),
+        Action::Resume => matches!(status_since(l, arm, sent), Some(ArmState::Running)),
+        Action::Shutdown => !l.alive.contains(arm),
+    }
+}
+
+/// A state in words, with its reason if it has one.
+pub(crate) fn state_words(s: &ArmState) -> String {
+    match s {
+        ArmState::Holding { reason } => format!("holding ({reason})"),
+        ArmState::Fault { code, reason } => format!("fault ({}: {reason})", code.as_str()),
+        other => other.name().to_string(),
+    }
+}
+
+/// Sends the command once every arm is in reach (or `--timeout` is over), waits until every
+/// arm it reached shows that it acted (at most `--timeout` again), and prints one line per
+/// arm. Exit status 7, naming them, unless every arm of the cell acted.
 pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
     let cell = armada_motion::Cell::load(&args.cell)?;
-    if !(args.wait.is_finite() && args.wait >= 0.0) {
-        return Err(input(format!(
-            "--wait: {} is not a duration in seconds",
-            args.wait
-        )));
-    }
-    let monitor = Monitor::open(cell.name.as_str(), &zenoh_options(&args.zenoh))?;
+    let limit = timeout(args.timeout)?;
+    let mut options = zenoh_options(&args.zenoh);
+    // A secured cell: the operator's identity (the launcher's certificate).
+    options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
+    // Statuses and liveliness are all it needs: no agent sends it its telemetry.
+    let statuses = key::all_arms(&cell.name, Stream::Status);
+    let monitor = Monitor::open_on(cell.name.as_str(), &options, &statuses)?;
     let arms: Vec<String> = cell.arms.iter().map(|a| a.id.to_string()).collect();
-    // Peers do not relay, so an arm whose liveliness token we see is one we talk to directly.
-    let _ = monitor.wait_until(
-        Duration::from_secs_f64(args.wait),
-        "every arm in reach",
-        |l| arms.iter().all(|a| l.alive.contains(a)),
-    );
-    let (reached, missing): (Vec<String>, Vec<String>) = monitor.with_log(|l| {
-        arms.iter()
-            .cloned()
-            .partition(|a: &String| l.alive.contains(a))
-    });
+    let name = args.action.name();
+    let reached = in_reach(&monitor, &arms, limit);
     if reached.is_empty() {
-        anyhow::bail!(
-            "no agent of cell {} in reach within {} s (check --connect)",
+        for a in &arms {
+            println!("{a}: not in reach");
+        }
+        return Err(anyhow::Error::new(NotAcknowledged(format!(
+            "{name} not sent: no agent of cell {} in reach within {} s (check --connect); \
+             no answer from {}",
             cell.name,
-            args.wait
-        );
+            limit.as_secs_f64(),
+            arms.join(", ")
+        ))));
     }
-    let (name, command) = match args.action {
-        Action::Hold => (
-            "hold",
-            Command::Hold {
-                reason: args.reason.clone(),
-            },
-        ),
-        Action::Resume => ("resume", Command::Resume),
-        Action::Shutdown => ("shutdown", Command::Shutdown),
+    let command = match args.action {
+        Action::Hold => Command::Hold {
+            reason: args.reason.clone(),
+        },
+        Action::Resume => Command::Resume,
+        Action::Shutdown => Command::Shutdown,
     };
+    let sent = unix_nanos();
     monitor
         .send(command)
         .with_context(|| format!("sending {name} to cell {}", cell.name))?;
-    // The command is reliable and blocking; give the session a moment to flush it.
-    std::thread::sleep(Duration::from_millis(300));
+    let _ = monitor.wait_until(limit, "every arm acted", |l| {
+        reached.iter().all(|a| acted(l, a, args.action, sent))
+    });
+    let missing: Vec<&String> = arms.iter().filter(|a| !reached.contains(a)).collect();
     let mut line = format!(
         "{name} sent to cell {}; reached: {}",
         cell.name,
         reached.join(", ")
     );
     if !missing.is_empty() {
-        line.push_str(&format!("; not in reach: {}", missing.join(", ")));
+        let m: Vec<&str> = missing.iter().map(|s| s.as_str()).collect();
+        line.push_str(&format!("; not in reach: {}", m.join(", ")));
     }
     println!("{line}");
-    Ok(())
+    let silent: Vec<String> = monitor.with_log(|l| {
+        let mut silent = Vec::new();
+        for a in &arms {
+            let status = l.status(a).map(|(_, s)| state_words(s));
+            let ok = reached.contains(a) && acted(l, a, args.action, sent);
+            let words = match (reached.contains(a), ok, args.action) {
+                (false, _, _) => "not in reach".to_string(),
+                (true, true, Action::Shutdown) => "exited".to_string(),
+                (true, true, _) => status.unwrap_or_default(),
+                (true, false, _) => format!(
+                    "no acknowledgement (status: {})",
+                    status.as_deref().unwrap_or("none seen")
+                ),
+            };
+            if !ok {
+                silent.push(a.clone());
+            }
+            println!("{a}: {words}");
+        }
+        silent
+    });
+    if silent.is_empty() {
+        Ok(())
+    } else {
+        Err(not_acknowledged(
+            &format!("{name} to cell {}", cell.name),
+            &silent,
+            limit,
+        ))
+    }
 }

@@ -164,6 +164,13 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         .first()
         .cloned()
         .context("the launcher needs an endpoint to listen on (--listen)")?;
+    // Where an operator reaches the cell (`armada command ... --connect`); a port 0 the
+    // operator gave is the OS's choice and cannot be told here.
+    println!(
+        "cell {} listening on {} (reach it with --connect {hub})",
+        cell.name,
+        options.listen.join(", ")
+    );
 
     // One process per arm.
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
@@ -211,14 +218,19 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     let interrupted = ctrl_c_flag();
     let progress = Progress::new(duration, std::io::stderr().is_terminal());
     let master = cell.arms[cell.master].id.to_string();
+    let mut started = false;
     let deadline = Instant::now() + Duration::from_secs_f64(duration * 3.0 + 90.0);
     let failure: Option<String> = loop {
         std::thread::sleep(Duration::from_millis(50));
         if let Some((arm, status)) = agents.first_failure()? {
             break Some(format!("arm {arm} exited ({status})"));
         }
-        let ((done, fault, phase, worst), failed) = recorder.view(|r| {
+        let ((done, fault, phase, worst, running), failed) = recorder.view(|r| {
             let s = r.stats();
+            let running = cell
+                .arms
+                .iter()
+                .all(|a| matches!(s.state(a.id.as_str()), Some(ArmState::Running)));
             let done = cell
                 .arms
                 .iter()
@@ -231,8 +243,15 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                 )),
                 _ => None,
             });
-            (done, fault, s.phase(&master), s.worst_mm())
+            (done, fault, s.phase(&master), s.worst_mm(), running)
         });
+        if running && !started {
+            started = true;
+            progress.println(&format!(
+                "group started: {} running",
+                arms_of(&cell).join(", ")
+            ));
+        }
         if let Some(e) = failed {
             break Some(format!("the recorder failed: {e:#}"));
         }
@@ -245,6 +264,10 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         }
         if let Some(f) = fault {
             break Some(f);
+        }
+        // Every agent gone, none failed: an operator's shutdown (`armada command shutdown`).
+        if agents.running()? == 0 {
+            break Some("every agent exited before the run finished (a shutdown command?)".into());
         }
         if interrupted.load(Ordering::Relaxed) {
             let _ = monitor.send(Command::Hold {
@@ -309,7 +332,8 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     };
     if dropped_messages > 0 {
         eprintln!(
-            "armada launch: the recorder's inbox was full and dropped {dropped_messages} messages"
+            "armada launch: the recorder's inbox was full and dropped {}",
+            super::count(dropped_messages, "message")
         );
     }
     let report = recorder.finish(&meta)?;
@@ -338,9 +362,9 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
 pub fn report(args: &ReportArgs) -> anyhow::Result<()> {
     let report = record::regenerate(&args.dir).map_err(|e| input(format!("{e:#}")))?;
     println!(
-        "report for {} ({} slaves) written to {}",
+        "report for {} ({}) written to {}",
         report.cell,
-        report.slaves.len(),
+        super::count(report.slaves.len() as u64, "slave"),
         args.dir.display()
     );
     Ok(())
@@ -397,6 +421,19 @@ impl Progress {
             b.finish();
         }
     }
+
+    /// A line on stdout, above the bar if there is one.
+    fn println(&self, line: &str) {
+        match &self.bar {
+            Some(b) => b.suspend(|| println!("{line}")),
+            None => println!("{line}"),
+        }
+    }
+}
+
+/// The ids of the cell's arms, in the cell's order.
+fn arms_of(cell: &Cell) -> Vec<String> {
+    cell.arms.iter().map(|a| a.id.to_string()).collect()
 }
 
 /// The launcher's inbox: messages between the monitor's subscriber and the recorder thread

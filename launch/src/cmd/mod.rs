@@ -6,6 +6,7 @@ mod bench_record;
 pub(crate) mod calibrate;
 mod certs;
 pub(crate) mod command;
+mod disturb;
 mod kinematics;
 pub(crate) mod launch;
 pub(crate) mod parse;
@@ -13,6 +14,14 @@ mod plan;
 mod robot_sim;
 
 use crate::cli::Command;
+
+/// `n` and the noun, plural unless `n` is 1: `count(1, "slave")` is `1 slave`.
+pub(crate) fn count(n: impl Into<u64>, noun: &str) -> String {
+    match n.into() {
+        1 => format!("1 {noun}"),
+        n => format!("{n} {noun}s"),
+    }
+}
 
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {
@@ -22,7 +31,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Plan(args) => plan::run(&args),
         Command::Calibrate(args) => calibrate::calibrate(&args),
         Command::Agent(args) => agent::run(&args),
-        Command::Disturb(args) => agent::disturb(&args),
+        Command::Disturb(args) => disturb::run(&args),
         Command::Launch(args) => launch::launch(&args),
         Command::Report(args) => launch::report(&args),
         Command::Bench(args) => bench::run(&args),

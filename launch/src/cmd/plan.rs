@@ -12,10 +12,10 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     output::write_plan(&cell, &plan, &args.out)?;
     armada_figures::write_figures(&plan, &args.out)?;
     println!(
-        "cell {}: {} arms, {} samples every {} s, approach {:.3} s, time scale {:.4}",
+        "cell {}: {}, {} every {} s, approach {:.3} s, time scale {:.4}",
         cell.name,
-        cell.arms.len(),
-        plan.times.len(),
+        super::count(cell.arms.len() as u64, "arm"),
+        super::count(plan.times.len() as u64, "sample"),
         cell.period,
         plan.approach,
         plan.time_scale

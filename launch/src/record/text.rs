@@ -90,9 +90,14 @@ fn markdown(report: &Report) -> String {
     if report.dropped_messages > 0 {
         let _ = writeln!(
             md,
-            "\n**{} messages were dropped by the recorder** (its inbox was full); the figures \
-             above leave them out.",
-            report.dropped_messages
+            "\n**{} dropped by the recorder** (its inbox was full); the figures above leave \
+             {}.",
+            crate::cmd::count(report.dropped_messages, "message"),
+            if report.dropped_messages == 1 {
+                "it out"
+            } else {
+                "them out"
+            }
         );
     }
     let _ = writeln!(
