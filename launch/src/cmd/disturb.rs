@@ -100,10 +100,17 @@ pub fn run(args: &DisturbArgs) -> anyhow::Result<()> {
         .status
         .as_ref()
         .map_or_else(|| "none seen".into(), state_words);
+    // The agents' rule today (PROTOCOL.md §6.7): a slave records a push and does nothing.
+    let slave = cell.arms[cell.master].id.as_str() != args.arm;
     println!(
-        "{}: no acknowledgement (moved {:.1} mm along the push; status: {status})",
+        "{}: no acknowledgement (moved {:.1} mm along the push; status: {status}){}",
         args.arm,
-        moved.max(0.0) * 1e3
+        moved.max(0.0) * 1e3,
+        if slave {
+            "; only the master applies a push"
+        } else {
+            ""
+        }
     );
     Err(not_acknowledged(
         &what,
