@@ -69,7 +69,13 @@ pub fn run(args: &DisturbArgs) -> anyhow::Result<()> {
         std::thread::sleep(std::time::Duration::from_millis(5));
         track.take(&monitor, u64::MAX);
     }
-    let before = track.newest;
+    // An offset as large as the push we look for is an earlier push still under way (the
+    // new one restarts the bump from zero), not tracking lag: then measure from the plan.
+    let before = if track.newest.norm() < VISIBLE * push.norm() {
+        track.newest
+    } else {
+        Vector3::zeros()
+    };
     let sent = unix_nanos();
     monitor.send(Command::Disturb {
         arm,
