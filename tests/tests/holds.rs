@@ -223,7 +223,7 @@ fn a_host_stall_is_named_and_ridden_out_or_held_as_the_cell_says() {
     let reason = r1["reason"].as_str().unwrap();
     assert!(reason.contains("ms late"), "{reason}");
     let (code, r2) = &ends["r2"];
-    assert_eq!(*code, Some(7), "{r2}");
+    assert_eq!(*code, Some(8), "{r2}");
     assert_eq!(r2["outcome"], "held", "{r2}");
     assert_eq!(r2["by"], "r1", "{r2}");
 }
