@@ -292,6 +292,9 @@ pub struct DisturbArgs {
     /// Zenoh options.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+    /// The operator identity in a secured cell.
+    #[command(flatten)]
+    pub operator: crate::cmd::operator::OperatorArgs,
 }
 
 /// `armada launch`.
@@ -425,7 +428,13 @@ pub struct CertsArgs {
     /// How long the certificates are valid, days.
     #[arg(long, value_name = "DAYS", default_value_t = 365)]
     pub days: u32,
-    /// Replace existing certificates and keys (a new CA: every machine needs the new files).
+    /// Replace existing certificates and keys (a new CA: every machine needs the new files;
+    /// with --operator, only that operator's files).
     #[arg(long)]
     pub force: bool,
+    /// Write only the certificate of operator NAME of the cell's `[security] operators`
+    /// (`_operator-NAME.pem`, `.key`), signed by the CA already in the directory, which is
+    /// kept (repeatable).
+    #[arg(long, value_name = "NAME")]
+    pub operator: Vec<String>,
 }

@@ -241,7 +241,7 @@ pub enum KeyProblem {
         /// The first segment found (clipped to 80 characters).
         found: String,
     },
-    /// The key does not have exactly four `/`-separated segments.
+    /// The key does not have four `/`-separated segments (five for a hold key).
     SegmentCount {
         /// How many segments it has.
         found: usize,
@@ -255,11 +255,14 @@ pub enum KeyProblem {
         /// The segment found (clipped to 80 characters).
         found: String,
     },
-    /// The last segment of a `_group` key is not `command`.
+    /// The segments after `_group` are not a group topic (`start`, `hold/<identity>`,
+    /// `resume`, `shutdown`, `disturb`).
     GroupTopic {
-        /// The segment found (clipped to 80 characters).
+        /// The segment after `_group` (clipped to 80 characters).
         found: String,
     },
+    /// The identity segment of a hold key is neither an arm id nor an operator identity.
+    Identity(SegmentProblem),
 }
 
 impl fmt::Display for KeyProblem {
@@ -271,7 +274,10 @@ impl fmt::Display for KeyProblem {
                 crate::key::ROOT
             ),
             Self::SegmentCount { found } => {
-                write!(f, "it must have 4 `/`-separated segments, found {found}")
+                write!(
+                    f,
+                    "it must have 4 `/`-separated segments (5 for a hold), found {found}"
+                )
             }
             Self::Cell(p) => write!(f, "bad cell segment: {p}"),
             Self::Arm(p) => write!(f, "bad arm segment: {p}"),
@@ -282,9 +288,14 @@ impl fmt::Display for KeyProblem {
             ),
             Self::GroupTopic { found } => write!(
                 f,
-                "unknown group topic `{found}` (expected `{}`)",
-                crate::key::COMMAND_SEGMENT
+                "unknown group topic `{found}` (expected `{}`, `{}/<identity>`, `{}`, `{}` or `{}`)",
+                crate::key::START_SEGMENT,
+                crate::key::HOLD_SEGMENT,
+                crate::key::RESUME_SEGMENT,
+                crate::key::SHUTDOWN_SEGMENT,
+                crate::key::DISTURB_SEGMENT,
             ),
+            Self::Identity(p) => write!(f, "bad identity segment: {p}"),
         }
     }
 }

@@ -1,9 +1,17 @@
 //! Zenoh key expressions: every key armada uses is built and parsed here, and only here.
 //!
 //! ```text
-//! armada/<cell>/<arm>/<stream>     per-arm streams (Stream::as_str)
-//! armada/<cell>/_group/command     group commands
+//! armada/<cell>/<arm>/<stream>            per-arm streams (Stream::as_str)
+//! armada/<cell>/_group/start               Start: the master only
+//! armada/<cell>/_group/hold/<identity>     Hold: any member, on the key of its own identity
+//! armada/<cell>/_group/resume              Resume: operators only
+//! armada/<cell>/_group/shutdown            Shutdown: operators only
+//! armada/<cell>/_group/disturb             Disturb: operators only
 //! ```
+//!
+//! Each group command kind has its own key ([`GroupTopic`]), so a secured cell's access-control
+//! list can say who may send which (`docs/SECURITY.md`), and a receiver can check that a
+//! command came on the key of its kind ([`GroupTopic::carries`]).
 //!
 //! `_group` can never collide with an arm id, because arm ids may not start with `_`. Every
 //! segment is `[A-Za-z0-9_-]`, so keys contain none of Zenoh's special characters (`*`, `$`,
@@ -13,9 +21,10 @@ use std::fmt;
 use std::str::FromStr;
 use std::time::Duration;
 
+use crate::error::SegmentProblem;
 use crate::error::{KeyProblem, ProtocolError, clip};
 use crate::ids::{ArmId, CellName};
-use crate::message::{MessageKind, PoseSource};
+use crate::message::{Command, MessageKind, PoseSource};
 use crate::validate::segment_problem;
 
 /// The first segment of every armada key.
@@ -24,8 +33,20 @@ pub const ROOT: &str = "armada";
 /// The reserved segment, in the arm position, of keys that address the whole group.
 pub const GROUP_SEGMENT: &str = "_group";
 
-/// The last segment of the group command key.
-pub const COMMAND_SEGMENT: &str = "command";
+/// The segment after `_group` of the start key.
+pub const START_SEGMENT: &str = "start";
+
+/// The segment after `_group` of the hold keys (the sender's identity follows it).
+pub const HOLD_SEGMENT: &str = "hold";
+
+/// The segment after `_group` of the resume key.
+pub const RESUME_SEGMENT: &str = "resume";
+
+/// The segment after `_group` of the shutdown key.
+pub const SHUTDOWN_SEGMENT: &str = "shutdown";
+
+/// The segment after `_group` of the disturb key.
+pub const DISTURB_SEGMENT: &str = "disturb";
 
 /// How often an agent republishes its [`ArmStatus`](crate::ArmStatus) when nothing changes.
 pub const STATUS_HEARTBEAT: Duration = Duration::from_secs(1);
@@ -125,6 +146,93 @@ impl FromStr for Stream {
     }
 }
 
+/// The key a group command is put on: one per [`Command`] kind, and for a hold one per
+/// sender.
+///
+/// A hold's key names its sender's identity (an arm id, or an operator identity such as
+/// `_launcher`), so a secured cell lets each member hold the group on its own key only; the
+/// other kinds have one key each, which the access-control list grants to the master
+/// ([`GroupTopic::Start`]) or to operators ([`GroupTopic::Resume`], [`GroupTopic::Shutdown`],
+/// [`GroupTopic::Disturb`]).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum GroupTopic {
+    /// `_group/start`: [`Command::Start`], sent by the master.
+    Start,
+    /// `_group/hold/<identity>`: [`Command::Hold`], sent by `identity`.
+    Hold {
+        /// The sender's identity: an arm id or an operator identity (which starts with `_`).
+        identity: String,
+    },
+    /// `_group/resume`: [`Command::Resume`], sent by operators.
+    Resume,
+    /// `_group/shutdown`: [`Command::Shutdown`], sent by operators.
+    Shutdown,
+    /// `_group/disturb`: [`Command::Disturb`], sent by operators.
+    Disturb,
+}
+
+impl GroupTopic {
+    /// The topic `command` is sent on by `identity` (which only a hold's key names).
+    pub fn of(command: &Command, identity: &str) -> GroupTopic {
+        match command {
+            Command::Start { .. } => Self::Start,
+            Command::Hold { .. } => Self::Hold {
+                identity: identity.to_string(),
+            },
+            Command::Resume => Self::Resume,
+            Command::Shutdown => Self::Shutdown,
+            Command::Disturb { .. } => Self::Disturb,
+        }
+    }
+
+    /// Whether `command` is of the kind this topic carries (a receiver drops any other).
+    pub fn carries(&self, command: &Command) -> bool {
+        matches!(
+            (self, command),
+            (Self::Start, Command::Start { .. })
+                | (Self::Hold { .. }, Command::Hold { .. })
+                | (Self::Resume, Command::Resume)
+                | (Self::Shutdown, Command::Shutdown)
+                | (Self::Disturb, Command::Disturb { .. })
+        )
+    }
+
+    /// Whether a receiver takes `c` from this topic's key: its command is of the topic's kind
+    /// ([`GroupTopic::carries`]) and, when the key names a sender (a hold), its `issuer` is
+    /// that sender. Anything else is dropped (and counted as a bad packet by the agents).
+    pub fn admits(&self, c: &crate::message::GroupCommand) -> bool {
+        self.carries(&c.command) && self.identity().is_none_or(|id| id == c.issuer)
+    }
+
+    /// The identity the key names, if any (a hold's sender).
+    pub fn identity(&self) -> Option<&str> {
+        match self {
+            Self::Hold { identity } => Some(identity),
+            _ => None,
+        }
+    }
+
+    /// The key's segments after `_group`: `start`, `hold/<identity>`, `resume`, ….
+    fn write_path(&self, f: &mut impl fmt::Write) -> fmt::Result {
+        match self {
+            Self::Start => f.write_str(START_SEGMENT),
+            Self::Hold { identity } => write!(f, "{HOLD_SEGMENT}/{identity}"),
+            Self::Resume => f.write_str(RESUME_SEGMENT),
+            Self::Shutdown => f.write_str(SHUTDOWN_SEGMENT),
+            Self::Disturb => f.write_str(DISTURB_SEGMENT),
+        }
+    }
+}
+
+/// Why `s` is not an identity: an arm id, or an operator identity — the same segment rule, but
+/// with a leading `_` allowed. `None` when it is one.
+pub fn identity_problem(s: &str) -> Option<SegmentProblem> {
+    match segment_problem(s) {
+        Some(SegmentProblem::Reserved) | None => None,
+        Some(p) => Some(p),
+    }
+}
+
 /// Whether lost samples are retransmitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Reliability {
@@ -204,13 +312,22 @@ pub fn arm(cell: &CellName, arm: &ArmId, stream: Stream) -> String {
     format!("{ROOT}/{cell}/{arm}/{stream}")
 }
 
-/// `armada/<cell>/_group/command`: the cell's group commands.
-pub fn group_command(cell: &CellName) -> String {
-    format!("{ROOT}/{cell}/{GROUP_SEGMENT}/{COMMAND_SEGMENT}")
+/// `armada/<cell>/_group/<topic>`: the key of one kind of group command (see [`GroupTopic`]).
+pub fn group(cell: &CellName, topic: &GroupTopic) -> String {
+    let mut k = format!("{ROOT}/{cell}/{GROUP_SEGMENT}/");
+    // Writing into a String cannot fail.
+    let _ = topic.write_path(&mut k);
+    k
+}
+
+/// `armada/<cell>/_group/**`: every group command key of a cell (what every agent subscribes
+/// to).
+pub fn group_wildcard(cell: &CellName) -> String {
+    format!("{ROOT}/{cell}/{GROUP_SEGMENT}/**")
 }
 
 /// `armada/<cell>/*/<stream>`: one stream of every arm of a cell (e.g. every arm's `alive`
-/// token). Never matches the group command key.
+/// token). Never matches a group command key.
 pub fn all_arms(cell: &CellName, stream: Stream) -> String {
     format!("{ROOT}/{cell}/*/{stream}")
 }
@@ -237,10 +354,12 @@ pub enum ParsedKey {
         /// The stream.
         stream: Stream,
     },
-    /// `armada/<cell>/_group/command`.
-    GroupCommand {
+    /// `armada/<cell>/_group/<topic>`: a group command key.
+    Group {
         /// The cell.
         cell: CellName,
+        /// Which command kind (and for a hold, whose).
+        topic: GroupTopic,
     },
 }
 
@@ -248,7 +367,7 @@ impl ParsedKey {
     /// The key's cell.
     pub fn cell(&self) -> &CellName {
         match self {
-            Self::Arm { cell, .. } | Self::GroupCommand { cell } => cell,
+            Self::Arm { cell, .. } | Self::Group { cell, .. } => cell,
         }
     }
 
@@ -256,7 +375,7 @@ impl ParsedKey {
     pub fn arm(&self) -> Option<&ArmId> {
         match self {
             Self::Arm { arm, .. } => Some(arm),
-            Self::GroupCommand { .. } => None,
+            Self::Group { .. } => None,
         }
     }
 
@@ -264,7 +383,7 @@ impl ParsedKey {
     pub fn message_kind(&self) -> Option<MessageKind> {
         match self {
             Self::Arm { stream, .. } => stream.message_kind(),
-            Self::GroupCommand { .. } => Some(MessageKind::GroupCommand),
+            Self::Group { .. } => Some(MessageKind::GroupCommand),
         }
     }
 
@@ -272,18 +391,19 @@ impl ParsedKey {
     pub fn qos(&self) -> Option<Qos> {
         match self {
             Self::Arm { stream, .. } => stream.qos(),
-            Self::GroupCommand { .. } => Some(Qos::COMMAND),
+            Self::Group { .. } => Some(Qos::COMMAND),
         }
     }
 }
 
 impl fmt::Display for ParsedKey {
-    /// The key expression, as [`arm`] or [`group_command`] build it.
+    /// The key expression, as [`arm`] or [`group`] build it.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Arm { cell, arm, stream } => write!(f, "{ROOT}/{cell}/{arm}/{stream}"),
-            Self::GroupCommand { cell } => {
-                write!(f, "{ROOT}/{cell}/{GROUP_SEGMENT}/{COMMAND_SEGMENT}")
+            Self::Group { cell, topic } => {
+                write!(f, "{ROOT}/{cell}/{GROUP_SEGMENT}/")?;
+                topic.write_path(f)
             }
         }
     }
@@ -297,16 +417,23 @@ impl FromStr for ParsedKey {
 }
 
 /// Parse a concrete armada key. Anything else — another root, a wrong number of segments, an
-/// invalid cell or arm, an unknown stream, a wildcard — is [`ProtocolError::InvalidKey`].
+/// invalid cell, arm or identity, an unknown stream or group topic, a wildcard — is
+/// [`ProtocolError::InvalidKey`].
 pub fn parse(key: &str) -> Result<ParsedKey, ProtocolError> {
     let bad = |problem| ProtocolError::InvalidKey {
         key: clip(key, 256),
         problem,
     };
-    let segments: Vec<&str> = key.splitn(5, '/').collect();
-    let [root, cell, arm, last] = segments[..] else {
-        let found = key.split('/').count();
-        return Err(bad(KeyProblem::SegmentCount { found }));
+    let segments: Vec<&str> = key.splitn(6, '/').collect();
+    let (root, cell, arm, rest) = match segments[..] {
+        [root, cell, arm, last] => (root, cell, arm, [last, ""]),
+        [root, cell, GROUP_SEGMENT, topic, identity] => {
+            (root, cell, GROUP_SEGMENT, [topic, identity])
+        }
+        _ => {
+            let found = key.split('/').count();
+            return Err(bad(KeyProblem::SegmentCount { found }));
+        }
     };
     if root != ROOT {
         return Err(bad(KeyProblem::Root {
@@ -318,18 +445,32 @@ pub fn parse(key: &str) -> Result<ParsedKey, ProtocolError> {
     }
     let cell = CellName::new(cell)?;
     if arm == GROUP_SEGMENT {
-        return if last == COMMAND_SEGMENT {
-            Ok(ParsedKey::GroupCommand { cell })
-        } else {
-            Err(bad(KeyProblem::GroupTopic {
-                found: clip(last, 80),
-            }))
+        let topic = match (rest[0], segments.len()) {
+            (START_SEGMENT, 4) => GroupTopic::Start,
+            (RESUME_SEGMENT, 4) => GroupTopic::Resume,
+            (SHUTDOWN_SEGMENT, 4) => GroupTopic::Shutdown,
+            (DISTURB_SEGMENT, 4) => GroupTopic::Disturb,
+            (HOLD_SEGMENT, 5) => {
+                if let Some(p) = identity_problem(rest[1]) {
+                    return Err(bad(KeyProblem::Identity(p)));
+                }
+                GroupTopic::Hold {
+                    identity: rest[1].to_string(),
+                }
+            }
+            (found, _) => {
+                return Err(bad(KeyProblem::GroupTopic {
+                    found: clip(found, 80),
+                }));
+            }
         };
+        return Ok(ParsedKey::Group { cell, topic });
     }
     if let Some(p) = segment_problem(arm) {
         return Err(bad(KeyProblem::Arm(p)));
     }
     let arm = ArmId::new(arm)?;
+    let last = rest[0];
     let stream = last.parse::<Stream>().map_err(|_| {
         bad(KeyProblem::Stream {
             found: clip(last, 80),

@@ -17,9 +17,10 @@
 //!   [`decode_header`]. A frame is `b"ARMD"`, a u16 version, a kind byte, then a bincode 2
 //!   payload. Both directions [`Validate`] the message; decoding never panics and every failure
 //!   is a typed [`ProtocolError`].
-//! - **Keys** — [`key`] builds `armada/<cell>/<arm>/<stream>` and
-//!   `armada/<cell>/_group/command` and parses them back ([`key::parse`]); [`Stream`] lists the
-//!   per-arm streams with their message kind and [`key::Qos`].
+//! - **Keys** — [`key`] builds `armada/<cell>/<arm>/<stream>` and the group command keys
+//!   `armada/<cell>/_group/<topic>` (one per command kind, a hold's naming its sender:
+//!   [`GroupTopic`]) and parses them back ([`key::parse`]); [`Stream`] lists the per-arm streams
+//!   with their message kind and [`key::Qos`].
 //!
 //! ## Example: publish a pose sample
 //!
@@ -70,7 +71,7 @@ pub use codec::{
 pub use error::{KeyProblem, ProtocolError, SegmentProblem};
 pub use hash::fnv1a64;
 pub use ids::{ArmId, CellName};
-pub use key::Stream;
+pub use key::{GroupTopic, Stream};
 pub use message::{
     ArmState, ArmStatus, Calibration, Command, FaultCode, GroupCommand, JointSample, MAX_JOINTS,
     Message, MessageBody, MessageKind, Pose, PoseSample, PoseSource, SpeedRequest, Stamp,

@@ -2,7 +2,8 @@
 
 use armada_protocol::key::{self, Congestion, ParsedKey, Priority, Qos, Reliability};
 use armada_protocol::{
-    ArmId, CellName, KeyProblem, MessageKind, PoseSource, ProtocolError, SegmentProblem, Stream,
+    ArmId, CellName, Command, GroupTopic, KeyProblem, MessageKind, PoseSource, ProtocolError,
+    SegmentProblem, Stream,
 };
 use proptest::prelude::*;
 
@@ -41,7 +42,41 @@ fn keys_have_the_documented_layout() {
     );
     assert_eq!(key::arm(&c, &a, Stream::Speed), "armada/carry/master/speed");
     assert_eq!(key::arm(&c, &a, Stream::Alive), "armada/carry/master/alive");
-    assert_eq!(key::group_command(&c), "armada/carry/_group/command");
+    assert_eq!(
+        key::group(&c, &GroupTopic::Start),
+        "armada/carry/_group/start"
+    );
+    assert_eq!(
+        key::group(
+            &c,
+            &GroupTopic::Hold {
+                identity: "master".into()
+            }
+        ),
+        "armada/carry/_group/hold/master"
+    );
+    assert_eq!(
+        key::group(
+            &c,
+            &GroupTopic::Hold {
+                identity: "_launcher".into()
+            }
+        ),
+        "armada/carry/_group/hold/_launcher"
+    );
+    assert_eq!(
+        key::group(&c, &GroupTopic::Resume),
+        "armada/carry/_group/resume"
+    );
+    assert_eq!(
+        key::group(&c, &GroupTopic::Shutdown),
+        "armada/carry/_group/shutdown"
+    );
+    assert_eq!(
+        key::group(&c, &GroupTopic::Disturb),
+        "armada/carry/_group/disturb"
+    );
+    assert_eq!(key::group_wildcard(&c), "armada/carry/_group/**");
     assert_eq!(key::all_arms(&c, Stream::Alive), "armada/carry/*/alive");
     assert_eq!(key::arm_streams(&c, &a), "armada/carry/master/*");
     assert_eq!(key::cell_wildcard(&c), "armada/carry/**");
@@ -79,8 +114,16 @@ fn each_stream_names_its_message_kind() {
             None,
         ]
     );
-    let group = key::parse("armada/carry/_group/command").unwrap();
-    assert_eq!(group.message_kind(), Some(MessageKind::GroupCommand));
+    for k in [
+        "armada/carry/_group/start",
+        "armada/carry/_group/hold/master",
+        "armada/carry/_group/resume",
+        "armada/carry/_group/shutdown",
+        "armada/carry/_group/disturb",
+    ] {
+        let group = key::parse(k).unwrap();
+        assert_eq!(group.message_kind(), Some(MessageKind::GroupCommand), "{k}");
+    }
 }
 
 #[test]
@@ -97,7 +140,9 @@ fn qos_is_real_time_for_samples_and_reliable_for_everything_else() {
         assert_eq!(q.congestion, Congestion::Block, "{s}");
     }
     assert_eq!(Stream::Alive.qos(), None);
-    let cmd = key::parse(&key::group_command(&cell())).unwrap().qos();
+    let cmd = key::parse(&key::group(&cell(), &GroupTopic::Resume))
+        .unwrap()
+        .qos();
     assert_eq!(cmd, Some(Qos::COMMAND));
     assert_eq!(Qos::COMMAND.reliability, Reliability::Reliable);
     assert_eq!(Qos::COMMAND.congestion, Congestion::Block);
@@ -105,11 +150,87 @@ fn qos_is_real_time_for_samples_and_reliable_for_everything_else() {
 
 #[test]
 fn group_keys_parse_to_the_group() {
-    let parsed = key::parse("armada/carry/_group/command").unwrap();
-    assert_eq!(parsed, ParsedKey::GroupCommand { cell: cell() });
+    let parsed = key::parse("armada/carry/_group/hold/_launcher").unwrap();
+    let topic = GroupTopic::Hold {
+        identity: "_launcher".into(),
+    };
+    assert_eq!(
+        parsed,
+        ParsedKey::Group {
+            cell: cell(),
+            topic: topic.clone()
+        }
+    );
     assert_eq!(parsed.cell(), &cell());
     assert_eq!(parsed.arm(), None);
-    assert_eq!(parsed.to_string(), "armada/carry/_group/command");
+    assert_eq!(parsed.to_string(), "armada/carry/_group/hold/_launcher");
+    assert_eq!(topic.identity(), Some("_launcher"));
+    let start = key::parse("armada/carry/_group/start").unwrap();
+    assert_eq!(
+        start,
+        ParsedKey::Group {
+            cell: cell(),
+            topic: GroupTopic::Start
+        }
+    );
+    assert_eq!(GroupTopic::Start.identity(), None);
+}
+
+fn every_command() -> [Command; 5] {
+    [
+        Command::Start { at_unix_nanos: 7 },
+        Command::Hold {
+            reason: "why".into(),
+        },
+        Command::Resume,
+        Command::Shutdown,
+        Command::Disturb {
+            arm: arm(),
+            offset: [0.0, 0.0, 0.01],
+            duration: 0.5,
+        },
+    ]
+}
+
+#[test]
+fn each_command_kind_has_its_topic_and_no_other_carries_it() {
+    for (i, c) in every_command().iter().enumerate() {
+        let topic = GroupTopic::of(c, "east");
+        assert!(topic.carries(c), "{c:?}");
+        for (j, other) in every_command().iter().enumerate() {
+            assert_eq!(topic.carries(other), i == j, "{topic:?} carries {other:?}");
+        }
+    }
+    // Only a hold names its sender.
+    assert_eq!(
+        GroupTopic::of(&every_command()[1], "east"),
+        GroupTopic::Hold {
+            identity: "east".into()
+        }
+    );
+    assert_eq!(GroupTopic::of(&Command::Resume, "east"), GroupTopic::Resume);
+    // A hold is admitted only from the identity its key names; a resume from anyone (the
+    // access-control list says who may put on its key).
+    let hold = |issuer: &str| armada_protocol::GroupCommand {
+        seq: 1,
+        issuer: issuer.into(),
+        command: every_command()[1].clone(),
+    };
+    let east = GroupTopic::Hold {
+        identity: "east".into(),
+    };
+    assert!(east.admits(&hold("east")));
+    assert!(!east.admits(&hold("m")));
+    let resume = armada_protocol::GroupCommand {
+        command: Command::Resume,
+        ..hold("east")
+    };
+    assert!(!east.admits(&resume), "a resume on a hold key");
+    assert!(GroupTopic::Resume.admits(&resume));
+    assert!(!GroupTopic::Shutdown.admits(&resume));
+    assert_eq!(key::identity_problem("_launcher"), None);
+    assert_eq!(key::identity_problem("r1"), None);
+    assert_eq!(key::identity_problem(""), Some(SegmentProblem::Empty));
 }
 
 fn problem(key: &str) -> KeyProblem {
@@ -180,11 +301,37 @@ fn malformed_keys_are_rejected_with_the_reason() {
             found: "command".into()
         }
     );
+    for (k, found) in [
+        ("armada/carry/_group/status", "status"),
+        // The key of version 1's single group command is no longer a group key.
+        ("armada/carry/_group/command", "command"),
+        ("armada/carry/_group/hold", "hold"),
+        ("armada/carry/_group/resume/_launcher", "resume"),
+        ("armada/carry/_group/start/master", "start"),
+    ] {
+        assert_eq!(
+            problem(k),
+            P::GroupTopic {
+                found: found.into()
+            },
+            "{k}"
+        );
+    }
     assert_eq!(
-        problem("armada/carry/_group/status"),
-        P::GroupTopic {
-            found: "status".into()
-        }
+        problem("armada/carry/_group/hold/"),
+        P::Identity(SegmentProblem::Empty)
+    );
+    assert!(matches!(
+        problem("armada/carry/_group/hold/a.b"),
+        P::Identity(SegmentProblem::InvalidChar { .. })
+    ));
+    assert_eq!(
+        problem("armada/carry/master/hold/x"),
+        P::SegmentCount { found: 5 }
+    );
+    assert_eq!(
+        problem("armada/carry/_group/hold/x/y"),
+        P::SegmentCount { found: 6 }
     );
 }
 
@@ -270,14 +417,25 @@ proptest! {
     }
 
     #[test]
-    fn group_keys_round_trip(c in strategies::cell_name()) {
-        let k = key::group_command(&c);
-        prop_assert_eq!(key::parse(&k).unwrap(), ParsedKey::GroupCommand { cell: c });
+    fn group_keys_round_trip(c in strategies::cell_name(), a in strategies::arm_id(), operator in "_[a-z0-9-]{1,20}") {
+        for topic in [
+            GroupTopic::Start,
+            GroupTopic::Hold { identity: a.to_string() },
+            GroupTopic::Hold { identity: operator.clone() },
+            GroupTopic::Resume,
+            GroupTopic::Shutdown,
+            GroupTopic::Disturb,
+        ] {
+            let k = key::group(&c, &topic);
+            let parsed = key::parse(&k).unwrap();
+            prop_assert_eq!(parsed.to_string(), k);
+            prop_assert_eq!(parsed, ParsedKey::Group { cell: c.clone(), topic });
+        }
     }
 
     /// Parsing never panics, and whatever parses prints back to the same key.
     #[test]
-    fn parse_is_total_and_canonical(k in "[a-z_*/$#?-]{0,40}|armada/[a-z_]{0,5}/[a-z_]{0,7}/[a-z-]{0,14}") {
+    fn parse_is_total_and_canonical(k in "[a-z_*/$#?-]{0,40}|armada/[a-z_]{0,5}/[a-z_]{0,7}/[a-z-]{0,14}|armada/[a-z]{1,5}/_group/hold/[a-z_./]{0,8}") {
         if let Ok(parsed) = key::parse(&k) {
             prop_assert_eq!(parsed.to_string(), k);
         }

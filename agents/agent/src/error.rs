@@ -66,6 +66,17 @@ pub enum AgentError {
         /// The files that are already there.
         paths: Vec<std::path::PathBuf>,
     },
+    /// `armada certs --operator NAME` for a name the cell's `[security] operators` does not
+    /// list (the access-control list would grant its certificate nothing).
+    #[error("operator `{name}` is not in `[security] operators` of {cell} (operators: {}); add it there first", if .operators.is_empty() { "none".to_string() } else { .operators.join(", ") })]
+    UnknownOperator {
+        /// The name asked for.
+        name: String,
+        /// The cell file.
+        cell: String,
+        /// The operator names the cell lists.
+        operators: Vec<String>,
+    },
     /// A certificate could not be generated (an unusable subject name, a signing failure).
     #[error("cannot make the certificate of `{identity}`: {detail}")]
     CertificateGeneration {

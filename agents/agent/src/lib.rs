@@ -63,7 +63,10 @@ pub use monitor::{Inbox, Log, Monitor, Received};
 pub use report::{Outcome, RunReport};
 pub use schedule::BRAKE_TIME;
 pub use schedule::Schedule;
-pub use security::{DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates};
+pub use security::{
+    DevCertificates, LOOPBACK_NAMES, SessionSecurity, write_dev_certificates,
+    write_operator_certificate,
+};
 pub use session::{
     AGENT_ZENOH_RUNTIME, SECURE_SCHEME, ZenohOptions, free_loopback_endpoint,
     free_loopback_secure_endpoint,

@@ -18,9 +18,12 @@ use std::time::{Duration, Instant};
 
 use armada_protocol::key::{ParsedKey, Qos};
 use armada_protocol::{
-    ArmId, ArmState, CellName, Command, GroupCommand, Message, PoseSample, PoseSource, Stream, key,
+    ArmId, ArmState, CellName, Command, GroupCommand, GroupTopic, Message, PoseSample, PoseSource,
+    Stream, key,
 };
 use zenoh::Wait;
+
+use armada_motion::LAUNCHER_IDENTITY;
 
 use crate::clock::unix_nanos;
 use crate::error::{AgentError, zenoh_err};
@@ -153,11 +156,13 @@ pub struct Monitor {
     endpoint: Option<String>,
     log: Arc<Mutex<Log>>,
     dropped: Option<Arc<AtomicU64>>,
-    commands: zenoh::pubsub::Publisher<'static>,
     seq: Mutex<u64>,
     _subscriber: zenoh::pubsub::Subscriber<()>,
     _liveliness: zenoh::pubsub::Subscriber<()>,
-    issuer: String,
+    /// The identity it sends commands as (its certificate's common name in a secured cell,
+    /// [`LAUNCHER_IDENTITY`] otherwise): the `issuer` of its commands and the sender its hold
+    /// key names.
+    identity: String,
 }
 
 impl Monitor {
@@ -281,24 +286,20 @@ impl Monitor {
             })
             .wait()
             .map_err(zenoh_err("declaring the monitor's liveliness subscriber"))?;
-        let commands = session
-            .declare_publisher(key::group_command(&cell))
-            .congestion_control(zenoh::qos::CongestionControl::Block)
-            .priority(zenoh::qos::Priority::RealTime)
-            .express(Qos::COMMAND.express)
-            .wait()
-            .map_err(zenoh_err("declaring the command publisher"))?;
+        let identity = options
+            .security
+            .as_ref()
+            .map_or_else(|| LAUNCHER_IDENTITY.to_string(), |s| s.identity.clone());
         Ok(Monitor {
             session,
             cell,
             endpoint: None,
             log,
             dropped,
-            commands,
             seq: Mutex::new(0),
             _subscriber: subscriber,
             _liveliness: liveliness,
-            issuer: format!("monitor@{}", std::process::id()),
+            identity,
         })
     }
 
@@ -320,7 +321,14 @@ impl Monitor {
         &self.cell
     }
 
-    /// Sends a group command.
+    /// The identity this monitor sends commands as.
+    pub fn identity(&self) -> &str {
+        &self.identity
+    }
+
+    /// Sends a group command as [`Monitor::identity`], on the key of its kind (a hold on the
+    /// key of this identity, `_group/hold/<identity>`). In a secured cell only operators'
+    /// resume, shutdown and disturb, and only the master's start, pass access control.
     pub fn send(&self, command: Command) -> Result<(), AgentError> {
         let seq = {
             let mut s = self.seq.lock().map_err(|_| AgentError::Zenoh {
@@ -330,13 +338,23 @@ impl Monitor {
             *s += 1;
             *s
         };
+        let topic = GroupTopic::of(&command, &self.identity);
         let bytes = armada_protocol::encode(&Message::GroupCommand(GroupCommand {
             seq,
-            issuer: self.issuer.clone(),
+            issuer: self.identity.clone(),
             command,
         }))?;
-        self.commands
-            .put(bytes)
+        self.send_raw_command(&topic, &bytes)
+    }
+
+    /// Sends raw bytes on a group command key, with the commands' QoS (for tests of the
+    /// agents' checks and of access control).
+    pub fn send_raw_command(&self, topic: &GroupTopic, bytes: &[u8]) -> Result<(), AgentError> {
+        self.session
+            .put(key::group(&self.cell, topic), bytes.to_vec())
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .priority(zenoh::qos::Priority::RealTime)
+            .express(Qos::COMMAND.express)
             .wait()
             .map_err(zenoh_err("publishing a command"))
     }

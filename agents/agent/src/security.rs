@@ -8,9 +8,11 @@
 //!
 //! | from (certificate common name) | it may | on |
 //! |---|---|---|
-//! | every arm and the launcher | declare subscribers, send queries, declare liveliness subscribers, query liveliness | `armada/<cell>/**` |
-//! | every arm and the launcher | `put` group commands | `armada/<cell>/_group/command` |
+//! | every member (arms and operators) | declare subscribers, send queries, declare liveliness subscribers, query liveliness | `armada/<cell>/**` |
 //! | arm `<arm>` only | `put`, `reply`, declare queryables and liveliness tokens | `armada/<cell>/<arm>/**` |
+//! | every member, each on its own key | `put` a hold | `armada/<cell>/_group/hold/<identity>` |
+//! | the master only | `put` the start | `armada/<cell>/_group/start` |
+//! | operators only (`_launcher`, `_operator-<name>`) | `put` resume, shutdown, disturb | `armada/<cell>/_group/{resume,shutdown,disturb}` |
 //!
 //! and every process sends anything on `armada/<cell>/**` to any of them (the egress rule).
 //! Everything else is denied, including any traffic from a session that matches no subject (a
@@ -19,6 +21,7 @@
 use std::path::{Path, PathBuf};
 
 use armada_motion::{Cell, LAUNCHER_IDENTITY, Security};
+use armada_protocol::{CellName, GroupTopic, key};
 use rcgen::{
     BasicConstraints, CertificateParams, DistinguishedName, DnType, ExtendedKeyUsagePurpose, IsCa,
     Issuer, KeyPair, KeyUsagePurpose,
@@ -34,7 +37,13 @@ pub struct SessionSecurity {
     pub cell: String,
     /// The cell's arm ids, in file order.
     pub arms: Vec<String>,
-    /// This session's identity: an arm id or [`LAUNCHER_IDENTITY`] (its certificate's common
+    /// The master's arm id (the only identity that may start the group).
+    pub master: String,
+    /// The identities with operator rights (resume, shut down, disturb):
+    /// [`LAUNCHER_IDENTITY`] and each `[security] operators` entry as `_operator-<name>`
+    /// ([`Cell::operator_identities`]).
+    pub operators: Vec<String>,
+    /// This session's identity: an arm id or an operator identity (its certificate's common
     /// name).
     pub identity: String,
     /// The cell CA's certificate (the only root of trust for client certificates).
@@ -48,7 +57,8 @@ pub struct SessionSecurity {
 impl SessionSecurity {
     /// The security of `identity` in `cell`, or `None` when the cell's security is off.
     ///
-    /// `identity` must be one of [`Cell::identities`]: an arm id or [`LAUNCHER_IDENTITY`].
+    /// `identity` must be one of [`Cell::identities`]: an arm id, [`LAUNCHER_IDENTITY`] or an
+    /// operator's identity.
     pub fn of_cell(cell: &Cell, identity: &str) -> Result<Option<SessionSecurity>, AgentError> {
         if !cell.security.tls {
             return Ok(None);
@@ -64,6 +74,8 @@ impl SessionSecurity {
         Ok(Some(SessionSecurity {
             cell: cell.name.to_string(),
             arms: cell.arms.iter().map(|a| a.id.to_string()).collect(),
+            master: cell.arms[cell.master].id.to_string(),
+            operators: cell.operator_identities(),
             identity: identity.to_string(),
             ca: cell.security.ca_certificate(),
             certificate: cell.security.certificate(identity),
@@ -71,9 +83,14 @@ impl SessionSecurity {
         }))
     }
 
-    /// Whether this is the launcher's (operator's) identity rather than an arm's.
+    /// Whether this is the launcher's identity rather than an arm's or another operator's.
     pub fn is_launcher(&self) -> bool {
         self.identity == LAUNCHER_IDENTITY
+    }
+
+    /// Whether this identity has operator rights (the launcher's, or an operator's).
+    pub fn is_operator(&self) -> bool {
+        self.operators.contains(&self.identity)
     }
 
     /// Checks that the CA certificate and this identity's certificate and key are readable.
@@ -108,18 +125,32 @@ impl SessionSecurity {
     }
 
     /// The `access_control` section (the same for every identity of the cell).
+    ///
+    /// One subject per identity (matched by the certificate's common name); the policies give
+    /// every member the declarations, each arm its own keys, each member its own hold key, the
+    /// master the start key, and the operators the resume, shutdown and disturb keys.
     pub fn access_control_json(&self) -> serde_json::Value {
         let cell = &self.cell;
-        let everyone: Vec<String> = self
-            .arms
-            .iter()
-            .map(|a| subject_id(a))
-            .chain(std::iter::once("launcher".to_string()))
-            .collect();
-        let mut subjects = vec![json!({
-            "id": "launcher",
-            "cert_common_names": [LAUNCHER_IDENTITY],
-        })];
+        let group = |topic: &GroupTopic| match CellName::new(cell) {
+            Ok(c) => key::group(&c, topic),
+            // `cell` comes from a loaded cell, whose name is a valid segment.
+            Err(_) => format!("armada/{cell}/_group/invalid"),
+        };
+        let hold = |identity: &str| {
+            group(&GroupTopic::Hold {
+                identity: identity.to_string(),
+            })
+        };
+        let put_rule = |id: String, key_exprs: Vec<String>| {
+            json!({
+                "id": id,
+                "messages": ["put"],
+                "flows": ["ingress"],
+                "permission": "allow",
+                "key_exprs": key_exprs,
+            })
+        };
+        let mut subjects = Vec::new();
         let mut rules = vec![
             json!({
                 "id": "cell-declarations",
@@ -132,13 +163,6 @@ impl SessionSecurity {
                 "flows": ["ingress"],
                 "permission": "allow",
                 "key_exprs": [format!("armada/{cell}/**")],
-            }),
-            json!({
-                "id": "group-command",
-                "messages": ["put"],
-                "flows": ["ingress"],
-                "permission": "allow",
-                "key_exprs": [format!("armada/{cell}/_group/command")],
             }),
             json!({
                 "id": "to-members",
@@ -157,29 +181,62 @@ impl SessionSecurity {
                 "permission": "allow",
                 "key_exprs": [format!("armada/{cell}/**")],
             }),
+            put_rule("start".into(), vec![group(&GroupTopic::Start)]),
+            put_rule(
+                "operator-commands".into(),
+                vec![
+                    group(&GroupTopic::Resume),
+                    group(&GroupTopic::Shutdown),
+                    group(&GroupTopic::Disturb),
+                ],
+            ),
         ];
-        let mut policies = vec![json!({
-            "id": "members",
-            "rules": ["cell-declarations", "group-command", "to-members"],
-            "subjects": everyone,
-        })];
+        let mut policies = Vec::new();
+        let mut everyone = Vec::new();
         for arm in &self.arms {
             let subject = subject_id(arm);
-            let rule = format!("own-keys-{arm}");
+            let own = format!("own-keys-{arm}");
+            let own_hold = format!("hold-{arm}");
             subjects.push(json!({ "id": subject, "cert_common_names": [arm] }));
             rules.push(json!({
-                "id": rule,
+                "id": own,
                 "messages": ["put", "reply", "declare_queryable", "liveliness_token"],
                 "flows": ["ingress"],
                 "permission": "allow",
                 "key_exprs": [format!("armada/{cell}/{arm}/**")],
             }));
+            rules.push(put_rule(own_hold.clone(), vec![hold(arm)]));
+            let mut granted = vec![own, own_hold];
+            if *arm == self.master {
+                granted.push("start".into());
+            }
             policies.push(json!({
                 "id": format!("own-{arm}"),
-                "rules": [rule],
-                "subjects": [subject],
+                "rules": granted,
+                "subjects": [subject.clone()],
             }));
+            everyone.push(subject);
         }
+        for operator in &self.operators {
+            let subject = operator_subject_id(operator);
+            let own_hold = format!("hold-{operator}");
+            subjects.push(json!({ "id": subject, "cert_common_names": [operator] }));
+            rules.push(put_rule(own_hold.clone(), vec![hold(operator)]));
+            policies.push(json!({
+                "id": format!("own-{operator}"),
+                "rules": [own_hold, "operator-commands"],
+                "subjects": [subject.clone()],
+            }));
+            everyone.push(subject);
+        }
+        policies.insert(
+            0,
+            json!({
+                "id": "members",
+                "rules": ["cell-declarations", "to-members"],
+                "subjects": everyone,
+            }),
+        );
         json!({
             "enabled": true,
             "default_permission": "deny",
@@ -192,6 +249,15 @@ impl SessionSecurity {
 
 fn subject_id(arm: &str) -> String {
     format!("arm-{arm}")
+}
+
+/// `launcher` for [`LAUNCHER_IDENTITY`], `operator-<name>` for `_operator-<name>`.
+fn operator_subject_id(identity: &str) -> String {
+    if identity == LAUNCHER_IDENTITY {
+        "launcher".to_string()
+    } else {
+        identity.trim_start_matches('_').to_string()
+    }
 }
 
 fn utf8(path: &Path) -> Result<&str, AgentError> {
@@ -220,7 +286,8 @@ pub struct DevCertificates {
 }
 
 /// Writes a development CA (`ca.pem`, `ca.key`) and one certificate and key per identity of
-/// the cell (`<arm>.pem`, `<arm>.key`, `_launcher.pem`, `_launcher.key`) into `spec.dir`, the
+/// the cell (`<arm>.pem`, `<arm>.key`, `_launcher.pem`, `_launcher.key`, and
+/// `_operator-<name>.pem`, `.key` for each `[security] operators` entry) into `spec.dir`, the
 /// private keys with mode 0600. Each identity's certificate has its identity as common name,
 /// is valid for [`LOOPBACK_NAMES`] and `spec.names`, and is usable as both TLS server and
 /// client. Refuses to replace any existing file unless `spec.force`. Returns the files written.
@@ -231,40 +298,137 @@ pub fn write_dev_certificates(
     for name in &spec.names {
         check_name(name)?;
     }
-    let layout = Security {
-        tls: cell.security.tls,
-        certs: spec.dir.clone(),
-        line: None,
-    };
+    let layout = layout(cell, spec);
     let identities = cell.identities();
     let mut files = vec![(layout.ca_certificate(), false), (layout.ca_key(), true)];
     for id in &identities {
         files.push((layout.certificate(id), false));
         files.push((layout.key(id), true));
     }
-    if !spec.force {
-        let existing: Vec<PathBuf> = files
-            .iter()
-            .filter(|(p, _)| p.exists())
-            .map(|(p, _)| p.clone())
-            .collect();
-        if !existing.is_empty() {
-            return Err(AgentError::CertificatesExist { paths: existing });
-        }
+    refuse_existing(&files, spec.force)?;
+
+    let validity = Validity::from_now(spec.days);
+    let ca = ca_params(cell, &validity);
+    let ca_key = KeyPair::generate().map_err(generation("CA"))?;
+    let ca_cert = ca.self_signed(&ca_key).map_err(generation("CA"))?;
+    let issuer = Issuer::from_params(&ca, &ca_key);
+
+    let mut contents = vec![ca_cert.pem(), ca_key.serialize_pem()];
+    for id in &identities {
+        let (cert, key) = identity_certificate(id, &spec.names, &validity, &issuer)?;
+        contents.push(cert);
+        contents.push(key);
     }
 
-    let now = time::OffsetDateTime::now_utc();
-    // An hour of slack for clocks that disagree a little between machines.
-    let not_before = now - time::Duration::hours(1);
-    let not_after = now + time::Duration::days(i64::from(spec.days.max(1)));
-    let generation = |identity: &str| {
-        let identity = identity.to_string();
-        move |e: rcgen::Error| AgentError::CertificateGeneration {
-            identity,
-            detail: e.to_string(),
-        }
-    };
+    create_private_dir(&spec.dir)?;
+    for ((path, private), text) in files.iter().zip(&contents) {
+        write_file(path, text, *private)?;
+    }
+    Ok(files.into_iter().map(|(p, _)| p).collect())
+}
 
+/// Writes the certificate and key of operator `name` (one of the cell's `[security]
+/// operators`; identity `_operator-<name>`) into `spec.dir`, signed by the development CA that
+/// [`write_dev_certificates`] wrote there (`ca.pem`, `ca.key`), which is kept. Refuses to
+/// replace the operator's existing files unless `spec.force`. Returns the files written.
+///
+/// The CA's subject is rebuilt from the cell's name, so this works for the development CA of
+/// `armada certs`, not for another CA (sign operators with that PKI instead).
+pub fn write_operator_certificate(
+    cell: &Cell,
+    spec: &DevCertificates,
+    name: &str,
+) -> Result<Vec<PathBuf>, AgentError> {
+    if !cell.security.operators.iter().any(|o| o == name) {
+        return Err(AgentError::UnknownOperator {
+            name: name.to_string(),
+            cell: cell.file.display().to_string(),
+            operators: cell.security.operators.clone(),
+        });
+    }
+    for n in &spec.names {
+        check_name(n)?;
+    }
+    let layout = layout(cell, spec);
+    let identity = armada_motion::operator_identity(name);
+    let files = vec![
+        (layout.certificate(&identity), false),
+        (layout.key(&identity), true),
+    ];
+    refuse_existing(&files, spec.force)?;
+    let ca_key_path = layout.ca_key();
+    let ca_key_pem =
+        std::fs::read_to_string(&ca_key_path).map_err(|e| AgentError::Certificate {
+            path: ca_key_path.clone(),
+            detail: format!("the development CA's key is needed to sign an operator: {e}"),
+        })?;
+    let ca_key = KeyPair::from_pem(&ca_key_pem).map_err(|e| AgentError::Certificate {
+        path: ca_key_path.clone(),
+        detail: format!("not a private key: {e}"),
+    })?;
+    let validity = Validity::from_now(spec.days);
+    let ca = ca_params(cell, &validity);
+    let issuer = Issuer::from_params(&ca, &ca_key);
+    let (cert, key) = identity_certificate(&identity, &spec.names, &validity, &issuer)?;
+    for ((path, private), text) in files.iter().zip([cert, key]) {
+        write_file(path, &text, *private)?;
+    }
+    Ok(files.into_iter().map(|(p, _)| p).collect())
+}
+
+/// The file layout of `spec.dir` for `cell`.
+fn layout(cell: &Cell, spec: &DevCertificates) -> Security {
+    Security {
+        certs: spec.dir.clone(),
+        line: None,
+        ..cell.security.clone()
+    }
+}
+
+fn refuse_existing(files: &[(PathBuf, bool)], force: bool) -> Result<(), AgentError> {
+    if force {
+        return Ok(());
+    }
+    let existing: Vec<PathBuf> = files
+        .iter()
+        .filter(|(p, _)| p.exists())
+        .map(|(p, _)| p.clone())
+        .collect();
+    if existing.is_empty() {
+        Ok(())
+    } else {
+        Err(AgentError::CertificatesExist { paths: existing })
+    }
+}
+
+/// When the certificates written now are valid.
+struct Validity {
+    not_before: time::OffsetDateTime,
+    not_after: time::OffsetDateTime,
+}
+
+impl Validity {
+    fn from_now(days: u32) -> Validity {
+        let now = time::OffsetDateTime::now_utc();
+        Validity {
+            // An hour of slack for clocks that disagree a little between machines.
+            not_before: now - time::Duration::hours(1),
+            not_after: now + time::Duration::days(i64::from(days.max(1))),
+        }
+    }
+}
+
+fn generation(identity: &str) -> impl FnOnce(rcgen::Error) -> AgentError {
+    let identity = identity.to_string();
+    move |e: rcgen::Error| AgentError::CertificateGeneration {
+        identity,
+        detail: e.to_string(),
+    }
+}
+
+/// The development CA of `cell`: its subject names the cell, so the same parameters rebuilt
+/// later (with its key) sign certificates that chain to the written `ca.pem`.
+fn ca_params(cell: &Cell, validity: &Validity) -> CertificateParams {
     let mut ca = CertificateParams::default();
     ca.distinguished_name = DistinguishedName::new();
     ca.distinguished_name
@@ -279,44 +443,41 @@ pub fn write_dev_certificates(
         KeyUsagePurpose::CrlSign,
         KeyUsagePurpose::DigitalSignature,
     ];
-    ca.not_before = not_before;
-    ca.not_after = not_after;
-    let ca_key = KeyPair::generate().map_err(generation("CA"))?;
-    let ca_cert = ca.self_signed(&ca_key).map_err(generation("CA"))?;
-    let issuer = Issuer::from_params(&ca, &ca_key);
+    ca.not_before = validity.not_before;
+    ca.not_after = validity.not_after;
+    ca
+}
 
+/// The certificate and private key (PEM) of `id`, valid for [`LOOPBACK_NAMES`] and `extra`,
+/// signed by `issuer`.
+fn identity_certificate(
+    id: &str,
+    extra: &[String],
+    validity: &Validity,
+    issuer: &Issuer<'_, &KeyPair>,
+) -> Result<(String, String), AgentError> {
     let names: Vec<String> = LOOPBACK_NAMES
         .iter()
         .map(|n| n.to_string())
-        .chain(spec.names.iter().cloned())
+        .chain(extra.iter().cloned())
         .collect();
-    let mut contents = vec![ca_cert.pem(), ca_key.serialize_pem()];
-    for id in &identities {
-        let mut p = CertificateParams::new(names.clone()).map_err(generation(id))?;
-        p.distinguished_name = DistinguishedName::new();
-        p.distinguished_name
-            .push(DnType::OrganizationName, "armada");
-        p.distinguished_name.push(DnType::CommonName, id.as_str());
-        p.is_ca = IsCa::ExplicitNoCa;
-        p.key_usages = vec![KeyUsagePurpose::DigitalSignature];
-        p.extended_key_usages = vec![
-            ExtendedKeyUsagePurpose::ServerAuth,
-            ExtendedKeyUsagePurpose::ClientAuth,
-        ];
-        p.use_authority_key_identifier_extension = true;
-        p.not_before = not_before;
-        p.not_after = not_after;
-        let key = KeyPair::generate().map_err(generation(id))?;
-        let cert = p.signed_by(&key, &issuer).map_err(generation(id))?;
-        contents.push(cert.pem());
-        contents.push(key.serialize_pem());
-    }
-
-    create_private_dir(&spec.dir)?;
-    for ((path, private), text) in files.iter().zip(&contents) {
-        write_file(path, text, *private)?;
-    }
-    Ok(files.into_iter().map(|(p, _)| p).collect())
+    let mut p = CertificateParams::new(names).map_err(generation(id))?;
+    p.distinguished_name = DistinguishedName::new();
+    p.distinguished_name
+        .push(DnType::OrganizationName, "armada");
+    p.distinguished_name.push(DnType::CommonName, id);
+    p.is_ca = IsCa::ExplicitNoCa;
+    p.key_usages = vec![KeyUsagePurpose::DigitalSignature];
+    p.extended_key_usages = vec![
+        ExtendedKeyUsagePurpose::ServerAuth,
+        ExtendedKeyUsagePurpose::ClientAuth,
+    ];
+    p.use_authority_key_identifier_extension = true;
+    p.not_before = validity.not_before;
+    p.not_after = validity.not_after;
+    let key = KeyPair::generate().map_err(generation(id))?;
+    let cert = p.signed_by(&key, issuer).map_err(generation(id))?;
+    Ok((cert.pem(), key.serialize_pem()))
 }
 
 /// An IP address, or a DNS name: dot-separated labels of 1–63 letters, digits and `-`, not
@@ -389,4 +550,141 @@ fn write_file(path: &Path, text: &str, private: bool) -> Result<(), AgentError> 
     let _ = private;
     file.write_all(text.as_bytes()).map_err(err)?;
     file.sync_all().map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use serde_json::Value;
+
+    use super::SessionSecurity;
+
+    /// The paper-circle shape: master `m`, slaves `r1` and `r2`, the launcher and one operator.
+    fn security() -> SessionSecurity {
+        SessionSecurity {
+            cell: "circle".into(),
+            arms: vec!["m".into(), "r1".into(), "r2".into()],
+            master: "m".into(),
+            operators: vec!["_launcher".into(), "_operator-alice".into()],
+            identity: "r1".into(),
+            ca: "ca.pem".into(),
+            certificate: "r1.pem".into(),
+            key: "r1.key".into(),
+        }
+    }
+
+    fn list(v: &Value) -> Vec<&str> {
+        v.as_array()
+            .map(|a| a.iter().filter_map(Value::as_str).collect())
+            .unwrap_or_default()
+    }
+
+    /// Whether the generated ACL lets a session with certificate common name `cn` send
+    /// `message` on `key` into this process (zenoh's semantics: `deny` by default, allowed when
+    /// a policy of a subject matching `cn` has an ingress rule for the message whose key
+    /// expressions include the key).
+    fn allows(acl: &Value, cn: &str, message: &str, key: &str) -> bool {
+        let key = zenoh::key_expr::keyexpr::new(key).unwrap();
+        let subjects: Vec<&str> = acl["subjects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| list(&s["cert_common_names"]).contains(&cn))
+            .filter_map(|s| s["id"].as_str())
+            .collect();
+        let rule = |id: &str| {
+            acl["rules"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["id"] == id)
+                .unwrap_or_else(|| panic!("no rule {id}"))
+        };
+        acl["policies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| list(&p["subjects"]).iter().any(|s| subjects.contains(s)))
+            .flat_map(|p| list(&p["rules"]))
+            .map(rule)
+            .any(|r| {
+                r["permission"] == "allow"
+                    && list(&r["flows"]).contains(&"ingress")
+                    && list(&r["messages"]).contains(&message)
+                    && list(&r["key_exprs"])
+                        .iter()
+                        .any(|k| zenoh::key_expr::keyexpr::new(k).unwrap().includes(key))
+            })
+    }
+
+    #[test]
+    fn the_acl_grants_each_group_command_key_to_its_senders_only() {
+        let acl = security().access_control_json();
+        assert_eq!(acl["default_permission"], "deny");
+        // Every subject and rule id is unique, and every policy names existing ones.
+        for field in ["subjects", "rules", "policies"] {
+            let ids: Vec<&str> = acl[field]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter_map(|x| x["id"].as_str())
+                .collect();
+            let mut unique = ids.clone();
+            unique.sort();
+            unique.dedup();
+            assert_eq!(unique.len(), ids.len(), "{field}: {ids:?}");
+        }
+        let g = |t: &str| format!("armada/circle/_group/{t}");
+        let members = ["m", "r1", "r2", "_launcher", "_operator-alice"];
+        let operators = ["_launcher", "_operator-alice"];
+        for who in members {
+            // Everyone subscribes to the whole cell, group keys included.
+            assert!(
+                allows(&acl, who, "declare_subscriber", "armada/circle/**"),
+                "{who}"
+            );
+            assert!(
+                allows(&acl, who, "declare_subscriber", "armada/circle/_group/**"),
+                "{who}"
+            );
+            for target in members {
+                let hold = g(&format!("hold/{target}"));
+                assert_eq!(
+                    allows(&acl, who, "put", &hold),
+                    who == target,
+                    "{who} on {hold}"
+                );
+            }
+            assert_eq!(
+                allows(&acl, who, "put", &g("start")),
+                who == "m",
+                "{who}: start"
+            );
+            for t in ["resume", "shutdown", "disturb"] {
+                assert_eq!(
+                    allows(&acl, who, "put", &g(t)),
+                    operators.contains(&who),
+                    "{who}: {t}"
+                );
+            }
+            // The key of the former single group command is nobody's.
+            assert!(!allows(&acl, who, "put", &g("command")), "{who}");
+            // Own streams only.
+            for arm in ["m", "r1", "r2"] {
+                let pose = format!("armada/circle/{arm}/pose-planned");
+                assert_eq!(
+                    allows(&acl, who, "put", &pose),
+                    who == arm,
+                    "{who} on {pose}"
+                );
+            }
+        }
+        // A certificate of the CA with a name that is not in the cell gets nothing.
+        assert!(!allows(&acl, "_operator-bob", "put", &g("resume")));
+        assert!(!allows(
+            &acl,
+            "_operator-bob",
+            "declare_subscriber",
+            "armada/circle/**"
+        ));
+    }
 }

@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use armada_motion::{Cell, Role, Track};
 use armada_protocol::key::{Congestion, ParsedKey, Priority, Qos};
 use armada_protocol::{
-    ArmId, ArmStatus, CellName, GroupCommand, JointSample, Message, MessageBody, PoseSample,
-    PoseSource, SpeedRequest, Stamp, Stream, encode_body_into, key,
+    ArmId, ArmStatus, CellName, GroupCommand, GroupTopic, JointSample, Message, MessageBody,
+    PoseSample, PoseSource, SpeedRequest, Stamp, Stream, encode_body_into, key,
 };
 use zenoh::Wait;
 
@@ -27,7 +27,10 @@ pub(crate) struct Out {
     joints: Publisher,
     status: Publisher,
     speed: Publisher,
-    command: Publisher,
+    /// `_group/start` (only the master's puts pass a secured cell's access control).
+    start: Publisher,
+    /// `_group/hold/<this arm>`.
+    hold: Publisher,
     calibration: Publisher,
     buf: Vec<u8>,
     pose: PoseSample,
@@ -84,7 +87,17 @@ impl Out {
             joints: declare(session, key::arm(cell, id, Stream::Joints), Qos::REAL_TIME)?,
             status: declare(session, key::arm(cell, id, Stream::Status), Qos::CONTROL)?,
             speed: declare(session, key::arm(cell, id, Stream::Speed), Qos::CONTROL)?,
-            command: declare(session, key::group_command(cell), Qos::COMMAND)?,
+            start: declare(session, key::group(cell, &GroupTopic::Start), Qos::COMMAND)?,
+            hold: declare(
+                session,
+                key::group(
+                    cell,
+                    &GroupTopic::Hold {
+                        identity: id.to_string(),
+                    },
+                ),
+                Qos::COMMAND,
+            )?,
             calibration: declare(
                 session,
                 key::arm(cell, id, Stream::Calibration),
@@ -205,14 +218,25 @@ impl Out {
         Self::put(&self.status, &mut self.buf, status, &mut self.unencodable);
     }
 
-    /// Sends a command to the whole group, as `issuer`.
+    /// Sends a command to the whole group, as `issuer` (this arm's id), on the key of its
+    /// kind. An agent sends only starts and holds; the other kinds are operators' and are
+    /// not sent.
     pub fn command(&mut self, issuer: &str, command: armada_protocol::Command) {
+        let seq = self.next_seq();
+        let publisher = match GroupTopic::of(&command, issuer) {
+            GroupTopic::Start => &self.start,
+            GroupTopic::Hold { .. } => &self.hold,
+            other => {
+                tracing::warn!(?other, "an agent does not send operator commands");
+                return;
+            }
+        };
         let msg = GroupCommand {
-            seq: self.next_seq(),
+            seq,
             issuer: issuer.to_string(),
             command,
         };
-        Self::put(&self.command, &mut self.buf, &msg, &mut self.unencodable);
+        Self::put(publisher, &mut self.buf, &msg, &mut self.unencodable);
     }
 
     /// Publishes this arm's calibration.
@@ -261,6 +285,52 @@ impl Answers {
             }
         }
     }
+}
+
+/// Whether a group command that arrived on `key` is taken: the key is a group command key
+/// whose topic admits it ([`GroupTopic::admits`]: the kind of its key, and a hold's issuer the
+/// identity its key names), and a start comes from the master. Access control (a secured
+/// cell) decides who may put on each key; this check holds in unsecured cells too.
+pub(crate) fn admit_command(key: &str, c: &GroupCommand, master: &ArmId) -> bool {
+    match key::parse(key) {
+        Ok(ParsedKey::Group { topic, .. }) => {
+            topic.admits(c) && (topic != GroupTopic::Start || c.issuer == master.as_str())
+        }
+        _ => false,
+    }
+}
+
+/// The subscription to every group command key of the cell: commands that [`admit_command`]
+/// refuses, and frames that are not group commands, are counted in `bad` and dropped.
+fn group_commands(
+    session: &zenoh::Session,
+    cell: &CellName,
+    me: &ArmId,
+    master: &ArmId,
+    tx: Sink,
+    bad: &Arc<AtomicU64>,
+) -> Result<zenoh::pubsub::Subscriber<()>, AgentError> {
+    let bad = bad.clone();
+    let (me, master) = (me.clone(), master.clone());
+    session
+        .declare_subscriber(key::group_wildcard(cell))
+        .callback(move |sample| {
+            let key = sample.key_expr().as_str();
+            match armada_protocol::decode(&sample.payload().to_bytes()) {
+                Ok(Message::GroupCommand(c)) if admit_command(key, &c, &master) => {
+                    tx.put(Event::Command(c));
+                }
+                Ok(Message::GroupCommand(c)) => {
+                    tracing::debug!(arm = me.as_str(), key, issuer = c.issuer, command = ?c.command, "group command not of its key: dropped");
+                    bad.fetch_add(1, Ordering::Relaxed);
+                }
+                _ => {
+                    bad.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        })
+        .wait()
+        .map_err(zenoh_err("declaring the group command subscriber"))
 }
 
 /// The subscriptions of one agent; dropping them ends the callbacks.
@@ -339,13 +409,13 @@ pub(crate) fn subscribe(
             )?);
         }
     }
-    subs.push(sub(
-        key::group_command(cell_name),
+    subs.push(group_commands(
+        session,
+        cell_name,
+        &cell.arms[me].id,
+        &cell.arms[cell.master].id,
         wake.clone(),
-        |m, _| match m {
-            Message::GroupCommand(c) => Some(Event::Command(c)),
-            _ => None,
-        },
+        bad,
     )?);
     subs.push(sub(
         key::all_arms(cell_name, Stream::Status),
@@ -417,4 +487,66 @@ pub(crate) fn subscribe(
         _subs: subs,
         _alive: alive,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use armada_protocol::{ArmId, Command, GroupCommand};
+
+    use super::admit_command;
+
+    fn command(issuer: &str, command: Command) -> GroupCommand {
+        GroupCommand {
+            seq: 1,
+            issuer: issuer.into(),
+            command,
+        }
+    }
+
+    #[test]
+    fn commands_are_admitted_only_on_the_key_of_their_kind_and_sender() {
+        let master = ArmId::new("m").unwrap();
+        let hold = || Command::Hold { reason: "r".into() };
+        let start = Command::Start { at_unix_nanos: 1 };
+        let ok = [
+            ("armada/c/_group/hold/east", command("east", hold())),
+            (
+                "armada/c/_group/hold/_launcher",
+                command("_launcher", hold()),
+            ),
+            ("armada/c/_group/start", command("m", start.clone())),
+            (
+                "armada/c/_group/resume",
+                command("_launcher", Command::Resume),
+            ),
+            (
+                "armada/c/_group/shutdown",
+                command("anyone", Command::Shutdown),
+            ),
+        ];
+        for (key, c) in &ok {
+            assert!(admit_command(key, c, &master), "{key}: {c:?}");
+        }
+        let refused = [
+            // A resume or shutdown on a member's own hold key.
+            (
+                "armada/c/_group/hold/east",
+                command("east", Command::Resume),
+            ),
+            (
+                "armada/c/_group/hold/east",
+                command("east", Command::Shutdown),
+            ),
+            // A hold in another's name.
+            ("armada/c/_group/hold/east", command("m", hold())),
+            // A start from a slave, or on another key.
+            ("armada/c/_group/start", command("east", start.clone())),
+            ("armada/c/_group/resume", command("m", start)),
+            // Not a group key at all.
+            ("armada/c/east/status", command("east", hold())),
+        ];
+        for (key, c) in &refused {
+            assert!(!admit_command(key, c, &master), "{key}: {c:?}");
+        }
+    }
 }

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use armada_agent::{
     AgentError, DevCertificates, SessionSecurity, ZenohOptions, free_loopback_secure_endpoint,
-    write_dev_certificates,
+    write_dev_certificates, write_operator_certificate,
 };
 use armada_motion::{Cell, LAUNCHER_IDENTITY};
 use zenoh::Wait;
@@ -119,7 +119,7 @@ fn a_secured_session_gets_mutual_tls_and_the_cells_access_control() {
             .cloned()
             .unwrap_or_else(|| panic!("no rule {id}: {acl}"))
     };
-    // Each arm may put only under its own prefix; group commands from every member.
+    // Each arm may put only under its own prefix and its own hold key; the master starts.
     assert_eq!(
         rule("own-keys-m")["key_exprs"],
         serde_json::json!(["armada/turn-pair/m/**"])
@@ -129,13 +129,28 @@ fn a_secured_session_gets_mutual_tls_and_the_cells_access_control() {
         serde_json::json!(["armada/turn-pair/east/**"])
     );
     assert_eq!(
-        rule("group-command")["key_exprs"],
-        serde_json::json!(["armada/turn-pair/_group/command"])
+        rule("hold-east")["key_exprs"],
+        serde_json::json!(["armada/turn-pair/_group/hold/east"])
     );
     assert_eq!(
-        rule("group-command")["messages"],
-        serde_json::json!(["put"])
+        rule("hold-_launcher")["key_exprs"],
+        serde_json::json!(["armada/turn-pair/_group/hold/_launcher"])
     );
+    assert_eq!(
+        rule("start")["key_exprs"],
+        serde_json::json!(["armada/turn-pair/_group/start"])
+    );
+    assert_eq!(
+        rule("operator-commands")["key_exprs"],
+        serde_json::json!([
+            "armada/turn-pair/_group/resume",
+            "armada/turn-pair/_group/shutdown",
+            "armada/turn-pair/_group/disturb"
+        ])
+    );
+    for r in ["hold-east", "start", "operator-commands"] {
+        assert_eq!(rule(r)["messages"], serde_json::json!(["put"]), "{r}");
+    }
     let declarations = rule("cell-declarations");
     assert!(
         !declarations["messages"]
@@ -324,11 +339,12 @@ fn members_put_only_on_their_own_keys_and_strangers_do_not_get_in() {
     let master = secured(&cell, "m", Some(&ep), &[]).open().unwrap();
     let (_sub, seen) = watch(&master, "armada/turn-pair/**");
 
-    // The slave's identity: its own keys and group commands get through, the master's do not.
+    // The slave's identity: its own keys and its own hold key get through; the master's keys,
+    // another's hold key, the start and the operators' keys do not.
     let slave = secured(&cell, "east", None, &[&ep]).open().unwrap();
     let forged = b"forged master sample".to_vec();
     let own = b"the slave's own status".to_vec();
-    let command = b"a group command".to_vec();
+    let command = b"the slave's own hold".to_vec();
     let put = |key: &str, payload: &[u8]| {
         slave
             .put(key.to_string(), payload.to_vec())
@@ -341,8 +357,14 @@ fn members_put_only_on_their_own_keys_and_strangers_do_not_get_in() {
         put("armada/turn-pair/m/pose-planned", &forged);
         put("armada/turn-pair/m/status", &forged);
         put("armada/other-cell/east/status", &forged);
+        put("armada/turn-pair/_group/start", &forged);
+        put("armada/turn-pair/_group/resume", &forged);
+        put("armada/turn-pair/_group/shutdown", &forged);
+        put("armada/turn-pair/_group/disturb", &forged);
+        put("armada/turn-pair/_group/hold/m", &forged);
+        put("armada/turn-pair/_group/hold/_launcher", &forged);
         put("armada/turn-pair/east/status", &own);
-        put("armada/turn-pair/_group/command", &command);
+        put("armada/turn-pair/_group/hold/east", &command);
         std::thread::sleep(Duration::from_millis(20));
         let s = seen.lock().unwrap();
         s.iter().any(|(_, p)| *p == own) && s.iter().any(|(_, p)| *p == command)
@@ -362,7 +384,7 @@ fn members_put_only_on_their_own_keys_and_strangers_do_not_get_in() {
         "the master received a forged sample: {keys:?}"
     );
     assert!(keys.iter().all(|k| {
-        k == "armada/turn-pair/east/status" || k == "armada/turn-pair/_group/command"
+        k == "armada/turn-pair/east/status" || k == "armada/turn-pair/_group/hold/east"
     }));
 
     // The master's own identity may put on its keys (the slave receives them).
@@ -417,7 +439,7 @@ fn members_put_only_on_their_own_keys_and_strangers_do_not_get_in() {
         let (_sub, got) = watch(&stranger, "armada/**");
         for _ in 0..20 {
             let _ = stranger
-                .put("armada/turn-pair/_group/command", b"stranger".to_vec())
+                .put("armada/turn-pair/_group/resume", b"stranger".to_vec())
                 .wait();
             master
                 .put("armada/turn-pair/m/status", b"for members".to_vec())
@@ -442,4 +464,87 @@ fn members_put_only_on_their_own_keys_and_strangers_do_not_get_in() {
     }
     let _ = slave.close().wait();
     let _ = master.close().wait();
+}
+
+#[test]
+fn an_operator_certified_later_by_the_cells_ca_may_resume_and_a_member_may_not() {
+    let cell = cell_with(
+        "operators",
+        "[security]\ntls = true\noperators = [\"alice\", \"bob\"]\n",
+    );
+    let written = certify(&cell);
+    assert!(written.contains(&cell.security.certificate("_operator-alice")));
+    // Bob's certificate made again later, signed by the CA already there.
+    let spec = DevCertificates {
+        dir: cell.security.certs.clone(),
+        names: Vec::new(),
+        days: 2,
+        force: false,
+    };
+    match write_operator_certificate(&cell, &spec, "bob") {
+        Err(AgentError::CertificatesExist { paths }) => assert_eq!(paths.len(), 2),
+        other => panic!("{other:?}"),
+    }
+    for f in ["_operator-bob.pem", "_operator-bob.key"] {
+        std::fs::remove_file(cell.security.certs.join(f)).unwrap();
+    }
+    let ca_before = std::fs::read(cell.security.ca_certificate()).unwrap();
+    let files = write_operator_certificate(&cell, &spec, "bob").unwrap();
+    assert_eq!(
+        files,
+        vec![
+            cell.security.certificate("_operator-bob"),
+            cell.security.key("_operator-bob")
+        ]
+    );
+    assert_eq!(
+        std::fs::read(cell.security.ca_certificate()).unwrap(),
+        ca_before
+    );
+    match write_operator_certificate(&cell, &spec, "mallory") {
+        Err(e @ AgentError::UnknownOperator { .. }) => {
+            assert!(e.to_string().contains("alice, bob"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+
+    let ep = free_loopback_secure_endpoint().unwrap();
+    let master = secured(&cell, "m", Some(&ep), &[]).open().unwrap();
+    let (_sub, seen) = watch(&master, "armada/turn-pair/_group/**");
+    let slave = secured(&cell, "east", None, &[&ep]).open().unwrap();
+    let bob = secured(&cell, "_operator-bob", None, &[&ep])
+        .open()
+        .unwrap();
+    let put = |s: &zenoh::Session, key: &str, payload: &[u8]| {
+        s.put(key.to_string(), payload.to_vec())
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .wait()
+            .unwrap();
+    };
+    wait_for("bob's resume and hold", Duration::from_secs(20), || {
+        put(&slave, "armada/turn-pair/_group/resume", b"member");
+        put(&slave, "armada/turn-pair/_group/shutdown", b"member");
+        put(&bob, "armada/turn-pair/_group/resume", b"bob");
+        put(&bob, "armada/turn-pair/_group/hold/_operator-bob", b"bob");
+        put(&bob, "armada/turn-pair/_group/start", b"bob-start");
+        std::thread::sleep(Duration::from_millis(20));
+        let s = seen.lock().unwrap();
+        [
+            "armada/turn-pair/_group/resume",
+            "armada/turn-pair/_group/hold/_operator-bob",
+        ]
+        .iter()
+        .all(|k| s.iter().any(|(key, p)| key == k && p == b"bob"))
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let s = seen.lock().unwrap();
+    assert!(
+        !s.iter().any(|(_, p)| p == b"member" || p == b"bob-start"),
+        "{:?}",
+        s.iter().map(|(k, _)| k).collect::<Vec<_>>()
+    );
+    drop(s);
+    for session in [bob, slave, master] {
+        let _ = session.close().wait();
+    }
 }

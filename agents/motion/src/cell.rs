@@ -14,7 +14,9 @@ mod security;
 
 use follows::CouplingFile;
 use security::SecurityFile;
-pub use security::{LAUNCHER_IDENTITY, Security};
+pub use security::{
+    LAUNCHER_IDENTITY, MAX_OPERATOR_NAME, OPERATOR_PREFIX, Security, operator_identity,
+};
 
 use crate::MotionError;
 use crate::coupling::Coupling;
@@ -209,13 +211,21 @@ impl Cell {
         self.arms.iter().position(|a| a.id == id)
     }
 
-    /// Every identity that may join the cell when its security is on: each arm id, then
-    /// [`LAUNCHER_IDENTITY`].
+    /// Every identity that may join the cell when its security is on: each arm id, then the
+    /// operators ([`Cell::operator_identities`]).
     pub fn identities(&self) -> Vec<String> {
         self.arms
             .iter()
             .map(|a| a.id.to_string())
-            .chain(std::iter::once(LAUNCHER_IDENTITY.to_string()))
+            .chain(self.operator_identities())
+            .collect()
+    }
+
+    /// The identities with operator rights (resume, shut down, disturb): [`LAUNCHER_IDENTITY`],
+    /// then each of `[security] operators` as [`operator_identity`].
+    pub fn operator_identities(&self) -> Vec<String> {
+        std::iter::once(LAUNCHER_IDENTITY.to_string())
+            .chain(self.security.operators.iter().map(|o| operator_identity(o)))
             .collect()
     }
 }

@@ -41,7 +41,10 @@ pub mod plan;
 pub mod pose;
 pub mod trajectory;
 
-pub use cell::{Arm, Cell, LAUNCHER_IDENTITY, Role, Security, Track};
+pub use cell::{
+    Arm, Cell, LAUNCHER_IDENTITY, MAX_OPERATOR_NAME, OPERATOR_PREFIX, Role, Security, Track,
+    operator_identity,
+};
 pub use driver::{DriverSpec, EgmSpec, RtdeSpec, SimSpec};
 pub use error::{LimitKind, MotionError};
 pub use plan::{ArmPlan, ArmSummary, Plan, plan, plan_with};

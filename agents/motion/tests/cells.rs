@@ -700,3 +700,39 @@ fn every_shipped_cell_still_loads_with_a_driver() {
     }
     assert!(n >= 8, "{n}");
 }
+
+#[test]
+fn security_operators_are_identities_with_their_prefix() {
+    let body = format!(
+        "{}\n[security]\ntls = true\noperators = [\"alice\", \"night-shift\"]\n",
+        arm("a", TASK)
+    );
+    let cell = load("operators", &body).unwrap();
+    assert_eq!(cell.security.operators, vec!["alice", "night-shift"]);
+    assert_eq!(
+        cell.operator_identities(),
+        vec!["_launcher", "_operator-alice", "_operator-night-shift"]
+    );
+    assert_eq!(
+        cell.identities(),
+        vec!["a", "_launcher", "_operator-alice", "_operator-night-shift"]
+    );
+    // A name that is not a key segment, one too long for its identity, or one listed twice.
+    for (tag, list) in [
+        ("op-bad", "[\"a.b\"]"),
+        ("op-reserved", "[\"_x\"]"),
+        ("op-long", &format!("[\"{}\"]", "o".repeat(55))),
+        ("op-twice", "[\"bob\", \"bob\"]"),
+    ] {
+        let body = format!(
+            "{}\n[security]\ntls = true\noperators = {list}\n",
+            arm("a", TASK)
+        );
+        let (line, key, _) = invalid(tag, &body);
+        assert_eq!(
+            (line, key.as_str()),
+            (Some(12), "security.operators"),
+            "{tag}"
+        );
+    }
+}

@@ -4,9 +4,7 @@ use std::os::unix::process::CommandExt as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use armada_agent::{
-    AGENT_ZENOH_RUNTIME, AgentConfig, Monitor, Outcome, SessionSecurity, ZenohOptions,
-};
+use armada_agent::{AGENT_ZENOH_RUNTIME, AgentConfig, Monitor, Outcome, ZenohOptions};
 use armada_protocol::{ArmId, Command};
 
 use super::parse;
@@ -129,8 +127,8 @@ pub fn disturb(args: &DisturbArgs) -> anyhow::Result<()> {
         )));
     }
     let mut options = zenoh_options(&args.zenoh);
-    // A secured cell: the operator's identity (the launcher's certificate).
-    options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
+    // A secured cell: the operator's identity (the launcher's certificate by default).
+    options.security = args.operator.security(&cell)?;
     let monitor = Monitor::open(cell.name.as_str(), &options)?;
     // Give the session a moment to meet its peers before publishing.
     std::thread::sleep(Duration::from_millis(500));

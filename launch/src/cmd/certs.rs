@@ -1,6 +1,8 @@
 //! `armada certs CELL`: a development CA and one certificate per identity of the cell.
 
-use armada_agent::{DevCertificates, LOOPBACK_NAMES, write_dev_certificates};
+use armada_agent::{
+    DevCertificates, LOOPBACK_NAMES, write_dev_certificates, write_operator_certificate,
+};
 use armada_motion::Cell;
 
 use crate::cli::CertsArgs;
@@ -22,15 +24,28 @@ pub fn run(args: &CertsArgs) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| cell.security.certs.clone());
-    let files = write_dev_certificates(
-        &cell,
-        &DevCertificates {
-            dir: dir.clone(),
-            names: args.san.clone(),
-            days: args.days,
-            force: args.force,
-        },
-    )?;
+    let spec = DevCertificates {
+        dir: dir.clone(),
+        names: args.san.clone(),
+        days: args.days,
+        force: args.force,
+    };
+    if !args.operator.is_empty() {
+        // Only operators' certificates, from the CA that is there.
+        for name in &args.operator {
+            for f in write_operator_certificate(&cell, &spec, name)? {
+                println!("{}", f.display());
+            }
+        }
+        eprintln!(
+            "armada certs: operator certificates for {} valid {} days, signed by {}",
+            args.operator.join(", "),
+            args.days,
+            dir.join("ca.pem").display()
+        );
+        return Ok(());
+    }
+    let files = write_dev_certificates(&cell, &spec)?;
     for f in &files {
         println!("{}", f.display());
     }

@@ -9,6 +9,7 @@ use armada_protocol::Command;
 use clap::{Args, ValueEnum};
 
 use super::agent::zenoh_options;
+use super::operator::OperatorArgs;
 use crate::cli::ZenohArgs;
 use crate::exit::input;
 
@@ -45,6 +46,9 @@ pub struct CommandArgs {
     /// Zenoh options: connect to the agents (or a launcher or router that reaches them).
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+    /// The operator identity in a secured cell.
+    #[command(flatten)]
+    pub operator: OperatorArgs,
 }
 
 /// Sends the command once every arm is in reach (or `--wait` is over) and prints which arms it
@@ -57,7 +61,9 @@ pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
             args.wait
         )));
     }
-    let monitor = Monitor::open(cell.name.as_str(), &zenoh_options(&args.zenoh))?;
+    let mut options = zenoh_options(&args.zenoh);
+    options.security = args.operator.security(&cell)?;
+    let monitor = Monitor::open(cell.name.as_str(), &options)?;
     let arms: Vec<String> = cell.arms.iter().map(|a| a.id.to_string()).collect();
     // Peers do not relay, so an arm whose liveliness token we see is one we talk to directly.
     let _ = monitor.wait_until(

@@ -8,6 +8,7 @@ mod certs;
 pub(crate) mod command;
 mod kinematics;
 pub(crate) mod launch;
+pub(crate) mod operator;
 pub(crate) mod parse;
 mod plan;
 mod robot_sim;

@@ -68,7 +68,11 @@ impl Synthetic {
                 issuer: "bench".into(),
                 command: Command::Start { at_unix_nanos: w },
             });
-            out.push(self.received(key::group_command(&self.name), w, start));
+            out.push(self.received(
+                key::group(&self.name, &armada_protocol::GroupTopic::Start),
+                w,
+                start,
+            ));
         }
         for (i, arm) in self.cell.arms.iter().enumerate() {
             let id = self.ids[i].clone();

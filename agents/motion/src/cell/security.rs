@@ -13,12 +13,25 @@ use crate::MotionError;
 pub(super) struct SecurityFile {
     tls: Spanned<bool>,
     certs: Option<Spanned<String>>,
+    operators: Option<Vec<Spanned<String>>>,
 }
 
 /// The identity (certificate common name) of the operator-side processes of a secured cell:
 /// the launcher's hub, `armada disturb`, a test's monitor. It starts with `_`, so it can never
 /// be an arm id.
 pub const LAUNCHER_IDENTITY: &str = "_launcher";
+
+/// What an operator's identity starts with: operator `NAME` of `[security] operators` has the
+/// identity (certificate common name) `_operator-NAME`, which no arm id can be.
+pub const OPERATOR_PREFIX: &str = "_operator-";
+
+/// The identity of operator `name` of `[security] operators`: `_operator-<name>`.
+pub fn operator_identity(name: &str) -> String {
+    format!("{OPERATOR_PREFIX}{name}")
+}
+
+/// The longest operator name: its identity, `_operator-<name>`, is one key segment.
+pub const MAX_OPERATOR_NAME: usize = armada_protocol::MAX_SEGMENT_LEN - OPERATOR_PREFIX.len();
 
 /// The cell's `[security]` section: whether its sessions use mutually authenticated TLS with
 /// access control, and where the certificates are.
@@ -29,6 +42,10 @@ pub struct Security {
     /// `certs`: the directory `armada certs` writes and the sessions read (relative paths are
     /// resolved against the cell file's directory; default `certs/<cell name>` next to it).
     pub certs: PathBuf,
+    /// `operators`: the names of the people (or tools) besides the launcher who may resume,
+    /// shut down and disturb the group; each has the identity [`operator_identity`]. Empty by
+    /// default.
+    pub operators: Vec<String>,
     /// 1-based line of the `[security]` table, when the cell has one.
     pub line: Option<usize>,
 }
@@ -67,6 +84,7 @@ impl Resolver<'_> {
             return Ok(Security {
                 tls: false,
                 certs: dir.join("certs").join(name),
+                operators: Vec::new(),
                 line: None,
             });
         };
@@ -83,9 +101,34 @@ impl Resolver<'_> {
             Some(c) => dir.join(c.get_ref()),
             None => dir.join("certs").join(name),
         };
+        let mut operators: Vec<String> = Vec::new();
+        for o in s.operators.iter().flatten() {
+            let name = o.get_ref();
+            let problem = if let Some(p) = armada_protocol::segment_problem(name) {
+                Some(p.to_string())
+            } else if name.len() > MAX_OPERATOR_NAME {
+                Some(format!(
+                    "is {} bytes; an operator name has at most {MAX_OPERATOR_NAME}",
+                    name.len()
+                ))
+            } else if operators.contains(name) {
+                Some("is listed twice".to_string())
+            } else {
+                None
+            };
+            if let Some(p) = problem {
+                return Err(self.err(
+                    Some(o.span().start),
+                    "security.operators",
+                    format!("`{name}`: {p}"),
+                ));
+            }
+            operators.push(name.clone());
+        }
         Ok(Security {
             tls: *s.tls.get_ref(),
             certs,
+            operators,
             line: Some(self.line(section.span().start)),
         })
     }
