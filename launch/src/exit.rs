@@ -63,7 +63,8 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
             | AgentError::CertificatesExist { .. }
             | AgentError::CertificateName { .. }
             | AgentError::InsecureEndpoint { .. }
-            | AgentError::UnknownIdentity { .. },
+            | AgentError::UnknownIdentity { .. }
+            | AgentError::UnknownOperator { .. },
         ) = cause.downcast_ref::<AgentError>()
         {
             return INVALID_INPUT;

@@ -1,5 +1,5 @@
-//! Secured cells: `armada certs`, a TLS run, sessions without the cell's certificates, and a
-//! member that forges the master's samples.
+//! Secured cells: `armada certs`, a TLS run, sessions without the cell's certificates, a
+//! member that forges the master's samples, and a member that tries operators' commands.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -7,7 +7,9 @@ use std::time::{Duration, Instant};
 use armada_agent::{Monitor, SessionSecurity, ZenohOptions, from_wire_pose};
 use armada_e2e::{Process, run_armada, serial, workspace_root};
 use armada_motion::{Cell, LAUNCHER_IDENTITY};
-use armada_protocol::{Message, PoseSample, PoseSource, Stamp, Stream};
+use armada_protocol::{
+    ArmState, Command, GroupCommand, GroupTopic, Message, PoseSample, PoseSource, Stamp, Stream,
+};
 
 const RUN: Duration = Duration::from_secs(90);
 
@@ -17,18 +19,27 @@ const FORGED_SEQ: u64 = 0xF0F0_F0F0_F0F0;
 /// The turn-pair test cell with `[security] tls = true`, copied into a fresh directory (URDF
 /// paths made absolute), so its certificates go to `<dir>/certs/turn-pair`.
 fn secure_cell(tag: &str) -> PathBuf {
+    secure_copy(
+        "tests/cells/turn-pair.toml",
+        tag,
+        "[security]\ntls = true\n",
+    )
+}
+
+/// The cell file `cell` (relative to the workspace) with `security` appended, copied into a
+/// fresh directory with its URDF paths made absolute.
+fn secure_copy(cell: &str, tag: &str, security: &str) -> PathBuf {
     let root = workspace_root();
-    let text = std::fs::read_to_string(root.join("tests/cells/turn-pair.toml"))
-        .unwrap()
-        .replace(
-            "../../agents/robots",
-            root.join("agents/robots").to_str().unwrap(),
-        );
+    let text = std::fs::read_to_string(root.join(cell)).unwrap().replace(
+        "../../agents/robots",
+        root.join("agents/robots").to_str().unwrap(),
+    );
     let dir = std::env::temp_dir().join(format!("armada-e2e-sec-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("turn-pair.toml");
-    std::fs::write(&path, format!("{text}\n[security]\ntls = true\n")).unwrap();
+    let name = std::path::Path::new(cell).file_name().unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, format!("{text}\n{security}")).unwrap();
     path
 }
 
@@ -336,5 +347,246 @@ fn strangers_get_nothing_and_a_member_cannot_publish_the_masters_samples() {
         assert_eq!(code, Some(0), "{out}");
         let report: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
         assert_eq!(report["outcome"], "finished", "{out}");
+    }
+}
+
+/// The latest status name of each arm.
+fn states(hub: &Monitor, c: &Cell) -> String {
+    hub.with_log(|l| {
+        c.arms
+            .iter()
+            .map(|a| format!("{}: {:?}", a.id, l.status(a.id.as_str()).map(|(_, s)| s)))
+            .collect::<Vec<_>>()
+            .join("; ")
+    })
+}
+
+#[test]
+fn a_members_resume_and_shutdown_are_never_acted_on_and_an_operators_resume_is() {
+    let _serial = serial();
+    // The cell of issue #14: master r2, slave r1; one operator besides the launcher.
+    let path = secure_copy(
+        "launch/cells/paper-circle.toml",
+        "operator",
+        "[security]\ntls = true\noperators = [\"alice\"]\n",
+    );
+    // A generous stale-data deadline (40 periods, 0.2 s): this test is about who may command
+    // the group, and a loaded machine must not fault it on a late sample instead.
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(
+        &path,
+        text.replacen("period = 0.005\n", "period = 0.005\ndeadline = 40\n", 1),
+    )
+    .unwrap();
+    let cell = path.to_str().unwrap().to_string();
+    certs(&cell);
+    let c = Cell::load(&path).unwrap();
+    assert_eq!(c.deadline, 40);
+    // Alice's certificate made again on its own, by the CA that is there.
+    for f in ["_operator-alice.pem", "_operator-alice.key"] {
+        std::fs::remove_file(c.security.certs.join(f)).unwrap();
+    }
+    let out = run_armada(
+        &["certs", &cell, "--operator", "alice"],
+        Duration::from_secs(60),
+    )
+    .unwrap();
+    assert_eq!(out.code(), Some(0), "{out:?}");
+    assert!(out.stdout.contains("_operator-alice.pem"), "{out:?}");
+    // A name the cell does not list gets no certificate.
+    let out = run_armada(
+        &["certs", &cell, "--operator", "bob"],
+        Duration::from_secs(60),
+    )
+    .unwrap();
+    assert_eq!(out.code(), Some(2), "{out:?}");
+    assert!(out.stderr.contains("operators"), "{out:?}");
+
+    let hub = Monitor::hub_with(
+        c.name.as_str(),
+        SessionSecurity::of_cell(&c, LAUNCHER_IDENTITY).unwrap(),
+    )
+    .unwrap();
+    let ep = hub.endpoint().unwrap().to_string();
+    // They stay up while held for the whole test (a held agent exits after its linger time).
+    let procs: Vec<Process> = ["r2", "r1"]
+        .iter()
+        .map(|a| {
+            Process::spawn(
+                a,
+                &[
+                    "agent",
+                    "--cell",
+                    &cell,
+                    "--arm",
+                    a,
+                    "--connect",
+                    &ep,
+                    "--linger",
+                    "60",
+                    "--start-timeout",
+                    "40",
+                    "--until",
+                    "1.5",
+                ],
+            )
+            .unwrap()
+        })
+        .collect();
+    // A client holding r1's certificate (as in the issue).
+    let member = Monitor::open(
+        c.name.as_str(),
+        &ZenohOptions {
+            connect: vec![ep.clone()],
+            security: SessionSecurity::of_cell(&c, "r1").unwrap(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(member.identity(), "r1");
+    hub.wait_until(RUN, "both arms running past phase 0.3", |l| {
+        ["r2", "r1"]
+            .iter()
+            .all(|a| l.status(a).is_some_and(|(_, s)| s.name() == "running"))
+            && l.poses("r2", PoseSource::Measured)
+                .last()
+                .is_some_and(|(_, p)| p.stamp.phase_time > 0.3)
+    })
+    .unwrap_or_else(|e| panic!("{e}: {}", states(&hub, &c)));
+    // Peers do not relay: it must hear both agents directly for its puts to reach them.
+    member
+        .wait_until(Duration::from_secs(20), "the member hears both arms", |l| {
+            l.alive.contains("r2") && l.alive.contains("r1")
+        })
+        .unwrap();
+
+    // A hold on its own key is every member's right, and is acted on.
+    member
+        .send(Command::Hold {
+            reason: "member hold".into(),
+        })
+        .unwrap();
+    let held = |l: &armada_agent::Log| {
+        ["r2", "r1"].iter().all(|a| {
+            matches!(l.status(a), Some((_, ArmState::Holding { reason })) if reason == "member hold")
+        })
+    };
+    hub.wait_until(Duration::from_secs(5), "both hold", held)
+        .unwrap_or_else(|e| panic!("{e}: {}", states(&hub, &c)));
+
+    // Well-formed resumes and shutdowns from the member: on the operators' keys (which access
+    // control does not let it put on) and on its own hold key (which the agents do not take
+    // them from).
+    let frame = |command: Command| {
+        armada_protocol::encode(&Message::GroupCommand(GroupCommand {
+            seq: 1,
+            issuer: "r1".into(),
+            command,
+        }))
+        .unwrap()
+    };
+    let own_hold = GroupTopic::Hold {
+        identity: "r1".into(),
+    };
+    let attempts = Instant::now();
+    while attempts.elapsed() < Duration::from_millis(1000) {
+        member.send(Command::Resume).unwrap();
+        member.send(Command::Shutdown).unwrap();
+        member
+            .send_raw_command(&own_hold, &frame(Command::Resume))
+            .unwrap();
+        member
+            .send_raw_command(&own_hold, &frame(Command::Shutdown))
+            .unwrap();
+        // Not even in the launcher's name on its own key, nor as the master on the start key.
+        member
+            .send_raw_command(&GroupTopic::Resume, &frame(Command::Resume))
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    // Still held, still there, and not moving.
+    let now = states(&hub, &c);
+    hub.with_log(|l| {
+        assert!(held(l), "{now}");
+        assert!(
+            l.alive.contains("r2") && l.alive.contains("r1"),
+            "an agent left: {:?}",
+            l.alive
+        );
+        let p = l.poses("r2", PoseSource::Measured);
+        let (a, b) = (
+            p[p.len() - 40].1.stamp.phase_time,
+            p[p.len() - 1].1.stamp.phase_time,
+        );
+        assert_eq!(a, b, "the master moved while holding");
+        // None of the member's resumes or shutdowns reached the hub either.
+        assert!(
+            !l.messages.iter().any(|r| matches!(
+                &r.message,
+                Message::GroupCommand(g) if g.issuer == "r1"
+                    && matches!(g.command, Command::Resume | Command::Shutdown)
+                    && !r.key.ends_with("/_group/hold/r1")
+            )),
+            "a member's resume or shutdown passed access control"
+        );
+    });
+
+    // The operator's resume (`armada command` with alice's certificate) is acted on.
+    let out = run_armada(
+        &[
+            "command",
+            "resume",
+            "--cell",
+            &cell,
+            "--connect",
+            &ep,
+            "--operator",
+            "alice",
+        ],
+        RUN,
+    )
+    .unwrap();
+    assert_eq!(out.code(), Some(0), "{out:?}");
+    assert!(out.stdout.contains("reached: r2, r1"), "{out:?}");
+    // Acted on: both run again and the master's phase moves on from where it stopped.
+    let stopped_at = hub.with_log(|l| {
+        l.poses("r2", PoseSource::Measured)
+            .last()
+            .map_or(0.0, |(_, p)| p.stamp.phase_time)
+    });
+    hub.wait_until(
+        Duration::from_secs(10),
+        "both running again after the operator's resume",
+        |l| {
+            ["r2", "r1"]
+                .iter()
+                .all(|a| l.status(a).is_some_and(|(_, s)| s.name() != "holding"))
+                && l.poses("r2", PoseSource::Measured)
+                    .last()
+                    .is_some_and(|(_, p)| p.stamp.phase_time > stopped_at + 0.1)
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}: {}", states(&hub, &c)));
+    hub.with_log(|l| {
+        assert!(
+            l.messages.iter().any(|r| r.key.ends_with("/_group/resume")
+                && matches!(&r.message, Message::GroupCommand(g) if g.issuer == "_operator-alice")),
+            "the operator's resume was not seen"
+        );
+    });
+
+    // The rest of the run is not this test's concern (a loaded machine may fault it): the
+    // launcher shuts the group down, and every agent reports.
+    hub.send(Command::Shutdown).unwrap();
+    for p in procs {
+        let (code, out) = p.finish(Duration::from_secs(20));
+        assert!(matches!(code, Some(0 | 5)), "{code:?}: {out}");
+        let report: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+        // The member's commands on its hold key were dropped as bad packets.
+        assert!(
+            report["bad_packets"].as_u64().is_some_and(|n| n > 0),
+            "{out}"
+        );
     }
 }
