@@ -81,6 +81,7 @@ pub fn code_for(err: &anyhow::Error) -> u8 {
                 | AgentError::CertificateName { .. }
                 | AgentError::InsecureEndpoint { .. }
                 | AgentError::UnknownIdentity { .. }
+                | AgentError::UnknownOperator { .. }
                 | AgentError::ZenohOption { .. },
             ) => return INVALID_INPUT,
             // Transparent: the cell's error is not a cause of its own in the chain.

@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use armada_agent::{Log, Monitor, SessionSecurity, unix_nanos};
+use armada_agent::{Log, Monitor, unix_nanos};
 use armada_protocol::{ArmState, Command, Stream, key};
 use clap::{Args, ValueEnum};
 
 use super::agent::zenoh_options;
+use super::operator::OperatorArgs;
 use crate::cli::ZenohArgs;
 use crate::exit::input;
 
@@ -58,6 +59,9 @@ pub struct CommandArgs {
     /// Zenoh options: connect to the agents (or a launcher or router that reaches them).
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+    /// The operator identity in a secured cell.
+    #[command(flatten)]
+    pub operator: OperatorArgs,
 }
 
 /// Not every addressed arm showed that it acted on a command (exit status 7); the message
@@ -140,8 +144,8 @@ pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
     let cell = armada_motion::Cell::load(&args.cell)?;
     let limit = timeout(args.timeout)?;
     let mut options = zenoh_options(&args.zenoh);
-    // A secured cell: the operator's identity (the launcher's certificate).
-    options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
+    // A secured cell: the operator's identity (the launcher's certificate by default).
+    options.security = args.operator.security(&cell)?;
     // Statuses and liveliness are all it needs: no agent sends it its telemetry.
     let statuses = key::all_arms(&cell.name, Stream::Status);
     let monitor = Monitor::open_on(cell.name.as_str(), &options, &statuses)?;

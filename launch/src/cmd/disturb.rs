@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use armada_agent::{Monitor, SessionSecurity, unix_nanos};
+use armada_agent::{Monitor, unix_nanos};
 use armada_protocol::{ArmId, ArmState, Command, Message, PoseSample, PoseSource, key};
 use nalgebra::Vector3;
 
@@ -45,7 +45,7 @@ pub fn run(args: &DisturbArgs) -> anyhow::Result<()> {
     let arm = ArmId::new(args.arm.clone())?;
     let mut options = zenoh_options(&args.zenoh);
     // A secured cell: the operator's identity (the launcher's certificate).
-    options.security = SessionSecurity::of_cell(&cell, armada_motion::LAUNCHER_IDENTITY)?;
+    options.security = args.operator.security(&cell)?;
     // Only the pushed arm's streams: its planned and measured poses, and its status.
     let monitor = Monitor::open_on(
         cell.name.as_str(),

@@ -9,6 +9,7 @@ pub(crate) mod command;
 mod disturb;
 mod kinematics;
 pub(crate) mod launch;
+pub(crate) mod operator;
 pub(crate) mod parse;
 mod plan;
 mod robot_sim;
