@@ -231,3 +231,60 @@ pub fn python_with(module: &str) -> Option<PathBuf> {
     }
     None
 }
+
+/// A copy of the shipped cell file `shipped` (relative to the workspace root) edited by
+/// `edit`, with its URDF paths made absolute, as `file` in a fresh temporary directory named
+/// after `tag`; returns its path.
+pub fn cell_copy(
+    shipped: &str,
+    tag: &str,
+    file: &str,
+    edit: impl FnOnce(String) -> String,
+) -> std::io::Result<PathBuf> {
+    let root = workspace_root();
+    let text = std::fs::read_to_string(root.join(shipped))?;
+    let robots = root.join("agents/robots");
+    let text = edit(text).replace("../../agents/robots", &robots.to_string_lossy());
+    let dir = std::env::temp_dir().join(format!("armada-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir)?;
+    let path = dir.join(file);
+    std::fs::write(&path, text)?;
+    Ok(path)
+}
+
+/// A free UDP address on loopback (for an EGM `listen`).
+pub fn free_udp() -> std::io::Result<String> {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.to_string())
+}
+
+/// Starts `armada robot-sim egm` sending to `sensor`, at `joints` (rad) on the IRB 2600, for
+/// at most 200 s, with `extra` options.
+pub fn egm_emulator(
+    name: &str,
+    sensor: &str,
+    joints: &[f64],
+    extra: &[String],
+) -> std::io::Result<Process> {
+    let urdf = workspace_root().join("agents/robots/abb_irb2600_12_165.urdf");
+    let joints: Vec<String> = joints.iter().map(|q| q.to_string()).collect();
+    let joints = format!("--joints={}", joints.join(","));
+    let urdf = urdf.to_string_lossy().into_owned();
+    let mut args: Vec<&str> = vec![
+        "robot-sim",
+        "egm",
+        "--sensor",
+        sensor,
+        "--urdf",
+        &urdf,
+        &joints,
+        "--seconds",
+        "200",
+        "--comm-timeout",
+        "5",
+    ];
+    args.extend(extra.iter().map(String::as_str));
+    Process::spawn(name, &args)
+}

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use armada_e2e::{Process, run_armada, serial, workspace_root};
+use armada_e2e::{Process, cell_copy, egm_emulator, free_udp, run_armada, serial, workspace_root};
 use armada_motion::Cell;
 
 const T: Duration = Duration::from_secs(240);
@@ -12,25 +12,18 @@ const T: Duration = Duration::from_secs(240);
 /// A copy of `paper-circle-egm.toml` whose agents listen on free loopback ports, with its
 /// URDF paths made absolute; returns the cell file and the two listen ports.
 fn egm_cell(name: &str) -> (PathBuf, Cell) {
-    let root = workspace_root();
-    let mut text =
-        std::fs::read_to_string(root.join("launch/cells/paper-circle-egm.toml")).unwrap();
-    for fixed in ["127.0.0.1:6511", "127.0.0.1:6512"] {
-        let free = std::net::UdpSocket::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap();
-        text = text.replace(fixed, &free.to_string());
-    }
-    text = text.replace(
-        "../../agents/robots",
-        root.join("agents/robots").to_str().unwrap(),
-    );
-    let dir = std::env::temp_dir().join(format!("armada-egm-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("paper-circle-egm.toml");
-    std::fs::write(&path, text).unwrap();
+    let path = cell_copy(
+        "launch/cells/paper-circle-egm.toml",
+        &format!("egm-{name}"),
+        "paper-circle-egm.toml",
+        |mut text| {
+            for fixed in ["127.0.0.1:6511", "127.0.0.1:6512"] {
+                text = text.replace(fixed, &free_udp().unwrap());
+            }
+            text
+        },
+    )
+    .unwrap();
     let cell = Cell::load(&path).unwrap();
     (path, cell)
 }
@@ -46,7 +39,6 @@ fn emulators_with(
     offset: impl Fn(usize) -> Vec<f64>,
     extra: impl Fn(usize) -> Vec<String>,
 ) -> Vec<Process> {
-    let urdf = workspace_root().join("agents/robots/abb_irb2600_12_165.urdf");
     cell.arms
         .iter()
         .enumerate()
@@ -54,33 +46,9 @@ fn emulators_with(
             let armada_motion::DriverSpec::Egm(e) = &arm.driver else {
                 panic!("{} is not on EGM", arm.id);
             };
-            let joints: Vec<String> = arm
-                .home
-                .iter()
-                .zip(offset(i))
-                .map(|(q, d)| format!("{}", q + d))
-                .collect();
+            let joints: Vec<f64> = arm.home.iter().zip(offset(i)).map(|(q, d)| q + d).collect();
             let sensor = e.listen.to_string();
-            let joints = format!("--joints={}", joints.join(","));
-            let mut args: Vec<String> = [
-                "robot-sim",
-                "egm",
-                "--sensor",
-                &sensor,
-                "--urdf",
-                urdf.to_str().unwrap(),
-                &joints,
-                "--seconds",
-                "200",
-                "--comm-timeout",
-                "5",
-            ]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-            args.extend(extra(i));
-            let args: Vec<&str> = args.iter().map(String::as_str).collect();
-            Process::spawn(&format!("egm-{}", arm.id), &args).unwrap()
+            egm_emulator(&format!("egm-{}", arm.id), &sensor, &joints, &extra(i)).unwrap()
         })
         .collect()
 }

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use armada_agent::{Log, Monitor};
-use armada_e2e::{Process, serial, workspace_root};
+use armada_e2e::{Process, cell_copy, serial, workspace_root};
 use armada_motion::Cell;
 use armada_protocol::{ArmState, Command, PoseSource};
 
@@ -42,17 +42,26 @@ fn any_fault(l: &Log, cell: &Cell) -> Option<String> {
     })
 }
 
-/// `cycles` holds and resumes at random moments (seeded) while `path` runs, then the run to
-/// its end; returns how many cycles ran before the path finished.
-fn hold_resume(path: &str, cycles: usize, seed: u64) -> usize {
+/// A hub and one agent per arm of the cell at `path`, each with `extra(arm)` flags.
+fn group(
+    path: &str,
+    extra: impl Fn(&str) -> &'static [&'static str],
+) -> (Cell, Monitor, Vec<Process>) {
     let cell = Cell::load(workspace_root().join(path)).unwrap();
     let m = Monitor::hub(cell.name.as_str()).unwrap();
     let ep = m.endpoint().unwrap().to_string();
-    let procs: Vec<Process> = cell
+    let procs = cell
         .arms
         .iter()
-        .map(|a| Process::agent(path, a.id.as_str(), &ep, &[]).unwrap())
+        .map(|a| Process::agent(path, a.id.as_str(), &ep, extra(a.id.as_str())).unwrap())
         .collect();
+    (cell, m, procs)
+}
+
+/// `cycles` holds and resumes at random moments (seeded) while `path` runs, then the run to
+/// its end; returns how many cycles ran before the path finished.
+fn hold_resume(path: &str, cycles: usize, seed: u64) -> usize {
+    let (cell, m, procs) = group(path, |_| &[]);
     let master = cell.arms[cell.master].id.to_string();
     m.wait_until(RUN, "the group runs", |l| {
         l.poses(&master, PoseSource::Planned)
@@ -144,21 +153,13 @@ fn a_hundred_holds_and_resumes_in_each_carry_never_fault_and_the_path_continues(
 /// deadline of 5 periods, shorter than the master's patience with a quiet peer); returns each
 /// agent's exit code and report.
 fn stalled_run(path: &str) -> BTreeMap<String, (Option<i32>, serde_json::Value)> {
-    let cell = Cell::load(workspace_root().join(path)).unwrap();
-    let m = Monitor::hub(cell.name.as_str()).unwrap();
-    let ep = m.endpoint().unwrap().to_string();
-    let procs: Vec<Process> = cell
-        .arms
-        .iter()
-        .map(|a| {
-            let extra: &[&str] = if a.id == "r1" {
-                &["--stall-at", "1.0", "--stall-for", "0.04", "--until", "2.0"]
-            } else {
-                &["--until", "2.0"]
-            };
-            Process::agent(path, a.id.as_str(), &ep, extra).unwrap()
-        })
-        .collect();
+    let (cell, m, procs) = group(path, |arm| {
+        if arm == "r1" {
+            &["--stall-at", "1.0", "--stall-for", "0.04", "--until", "2.0"]
+        } else {
+            &["--until", "2.0"]
+        }
+    });
     m.wait_until(RUN, "every arm finished or faulted", |l| {
         cell.arms.iter().all(|a| {
             l.status(a.id.as_str()).is_some_and(|(_, s)| {
@@ -201,21 +202,18 @@ fn a_host_stall_is_named_and_ridden_out_or_held_as_the_cell_says() {
 
     // `on_stall = "hold"`: the stalled arm faults `host_stall` with the stall's length, the
     // group holds.
-    let root = workspace_root();
-    let text = std::fs::read_to_string(root.join("launch/cells/paper-carry.toml"))
-        .unwrap()
-        .replace(
-            "time_scaling = true",
-            "time_scaling = true\non_stall = \"hold\"",
-        )
-        .replace(
-            "../../agents/robots",
-            root.join("agents/robots").to_str().unwrap(),
-        );
-    let dir = std::env::temp_dir().join(format!("armada-stall-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("paper-carry-hold.toml");
-    std::fs::write(&path, text).unwrap();
+    let path = cell_copy(
+        "launch/cells/paper-carry.toml",
+        "stall",
+        "paper-carry-hold.toml",
+        |t| {
+            t.replace(
+                "time_scaling = true",
+                "time_scaling = true\non_stall = \"hold\"",
+            )
+        },
+    )
+    .unwrap();
     let ends = stalled_run(path.to_str().unwrap());
     let (code, r1) = &ends["r1"];
     assert_eq!(*code, Some(5), "{r1}");

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use armada_e2e::{Process, run_armada, serial, workspace_root};
+use armada_e2e::{Process, cell_copy, egm_emulator, free_udp, run_armada, serial};
 use armada_motion::{Cell, DriverSpec};
 
 const T: Duration = Duration::from_secs(240);
@@ -16,18 +16,15 @@ const T: Duration = Duration::from_secs(240);
 /// ports), `south` simulated; `extra` is appended to each real driver's table (e.g.
 /// `delay = 0`). Returns the cell file.
 fn mixed_cell(name: &str, ip: &str, extra: &str) -> PathBuf {
-    let root = workspace_root();
-    let mut text = std::fs::read_to_string(root.join("launch/cells/four-arm-carry.toml")).unwrap();
-    let udp = || {
-        std::net::UdpSocket::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .to_string()
-    };
     let tables = [
-        ("m", format!("kind = \"egm\", listen = \"{}\"", udp())),
-        ("north", format!("kind = \"egm\", listen = \"{}\"", udp())),
+        (
+            "m",
+            format!("kind = \"egm\", listen = \"{}\"", free_udp().unwrap()),
+        ),
+        (
+            "north",
+            format!("kind = \"egm\", listen = \"{}\"", free_udp().unwrap()),
+        ),
         (
             "east",
             format!(
@@ -37,48 +34,33 @@ fn mixed_cell(name: &str, ip: &str, extra: &str) -> PathBuf {
             ),
         ),
     ];
-    for (id, table) in tables {
-        let line = format!("id = \"{id}\"\n");
-        assert!(text.contains(&line), "{id}");
-        text = text.replace(&line, &format!("{line}driver = {{ {table}{extra} }}\n"));
-    }
-    text = text.replace(
-        "../../agents/robots",
-        root.join("agents/robots").to_str().unwrap(),
-    );
-    let dir = std::env::temp_dir().join(format!("armada-mixed-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("four-arm-carry-mixed.toml");
-    std::fs::write(&path, text).unwrap();
-    path
+    cell_copy(
+        "launch/cells/four-arm-carry.toml",
+        &format!("mixed-{name}"),
+        "four-arm-carry-mixed.toml",
+        |mut text| {
+            for (id, table) in tables {
+                let line = format!("id = \"{id}\"\n");
+                assert!(text.contains(&line), "{id}");
+                text = text.replace(&line, &format!("{line}driver = {{ {table}{extra} }}\n"));
+            }
+            text
+        },
+    )
+    .unwrap()
 }
 
 /// One emulated controller per driven arm of the cell at `path`, at the arm's home.
 fn controllers(path: &Path) -> Vec<Process> {
     let cell = Cell::load(path).unwrap();
-    let urdf = workspace_root().join("agents/robots/abb_irb2600_12_165.urdf");
     let mut out = Vec::new();
     for arm in &cell.arms {
-        let joints: Vec<String> = arm.home.iter().map(|q| q.to_string()).collect();
-        let joints = format!("--joints={}", joints.join(","));
         match &arm.driver {
             DriverSpec::Egm(e) => {
                 let sensor = e.listen.to_string();
-                let args = [
-                    "robot-sim",
-                    "egm",
-                    "--sensor",
-                    &sensor,
-                    "--urdf",
-                    urdf.to_str().unwrap(),
-                    &joints,
-                    "--seconds",
-                    "200",
-                    "--comm-timeout",
-                    "5",
-                ];
-                out.push(Process::spawn(&format!("egm-{}", arm.id), &args).unwrap());
+                out.push(
+                    egm_emulator(&format!("egm-{}", arm.id), &sensor, &arm.home, &[]).unwrap(),
+                );
             }
             DriverSpec::Rtde(r) => {
                 let (rtde, script) = (r.rtde_port.to_string(), r.script_port.to_string());
@@ -151,21 +133,13 @@ fn worst(errors: &[Errors]) -> f64 {
 #[test]
 fn four_arm_carry_on_egm_rtde_and_sim_arms_is_as_close_as_all_sim_only_when_commanded_ahead() {
     let _serial = serial();
-    let root = workspace_root();
-    let all_sim = run(&{
-        let dir = std::env::temp_dir().join(format!("armada-mixed-{}-sim", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        let text = std::fs::read_to_string(root.join("launch/cells/four-arm-carry.toml"))
-            .unwrap()
-            .replace(
-                "../../agents/robots",
-                root.join("agents/robots").to_str().unwrap(),
-            );
-        let path = dir.join("four-arm-carry.toml");
-        std::fs::write(&path, text).unwrap();
-        path
-    });
+    let all_sim = run(&cell_copy(
+        "launch/cells/four-arm-carry.toml",
+        "mixed-sim",
+        "four-arm-carry.toml",
+        |t| t,
+    )
+    .unwrap());
     let ahead = run_driven("ahead", "127.0.0.61", "");
     let behind = run_driven("behind", "127.0.0.62", ", delay = 0");
     eprintln!("largest errors (mm): all sim {all_sim:?}");

@@ -170,25 +170,22 @@ fn ur_rtde_reads_the_emulator_s_state_at_500_hz() {
 /// A copy of `paper-circle.toml` with r1 (the slave) on RTDE at `ip`, free ports, and its URDF
 /// paths made absolute; returns the cell file.
 fn rtde_cell(name: &str, ip: &str) -> PathBuf {
-    let root = workspace_root();
-    let text = std::fs::read_to_string(root.join("launch/cells/paper-circle.toml")).unwrap();
     let driver = format!(
         "follows = \"r2\"\ndriver = {{ kind = \"rtde\", host = \"{ip}\", rtde_port = {}, \
          script_port = {} }}",
         free_port(ip),
         free_port(ip)
     );
-    assert!(text.contains("follows = \"r2\""));
-    let text = text.replace("follows = \"r2\"", &driver).replace(
-        "../../agents/robots",
-        root.join("agents/robots").to_str().unwrap(),
-    );
-    let dir = std::env::temp_dir().join(format!("armada-rtde-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("paper-circle-rtde.toml");
-    std::fs::write(&path, text).unwrap();
-    path
+    armada_e2e::cell_copy(
+        "launch/cells/paper-circle.toml",
+        &format!("rtde-{name}"),
+        "paper-circle-rtde.toml",
+        |text| {
+            assert!(text.contains("follows = \"r2\""));
+            text.replace("follows = \"r2\"", &driver)
+        },
+    )
+    .unwrap()
 }
 
 /// The emulator for r1 of the cell at `path`, with `extra` flags.
