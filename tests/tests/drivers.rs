@@ -288,7 +288,9 @@ fn launch_with_r1(name: &str, fault: &[&str], key: &str) -> Faulted {
         .lines()
         .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
         .find_map(|v| v[key].as_u64())
-        .unwrap_or_else(|| panic!("the emulator did not print {key}: {printed}"));
+        .unwrap_or_else(|| {
+            panic!("the emulator did not print {key} (it printed {printed}); the launch: {run:?}")
+        });
     Faulted {
         text: format!("{run:?}"),
         report: report(&out),

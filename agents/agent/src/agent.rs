@@ -213,7 +213,9 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     let period = cell.period;
     let period_ns = ((period * 1e9).round() as u64).max(1);
     let lead_of = |i: usize| {
-        u64::from(drivers::declared_timing(&cell.arms[i].driver).lead_periods(period)) * period_ns
+        let reserve = f64::from(cell.deadline) * period;
+        let timing = drivers::declared_timing(&cell.arms[i].driver);
+        u64::from(timing.lead_periods(period, reserve)) * period_ns
     };
     let lead_ns = lead_of(me);
     let lead_max_ns = (0..n).map(lead_of).max().unwrap_or(0);

@@ -148,8 +148,9 @@ pub trait ArmDriver: Send {
     fn set_external_offset(&mut self, _offset: &[f64]) {}
 }
 
-/// Extra margin of the lead over a driver's delay and horizon, s: the control loop's own
-/// lateness (a tick a millisecond late) must not leave a controller's cycle without a command.
+/// Extra margin of the lead over a driver's delay and horizon, s, besides the stall reserve:
+/// the control loop's own lateness (a tick a millisecond late) must not leave a controller's
+/// cycle without a command.
 pub const LEAD_MARGIN: f64 = 0.002;
 
 /// A driver's timing as its cell table declares it: how long the arm takes to follow a
@@ -169,13 +170,17 @@ pub struct Timing {
 impl Timing {
     /// How many control periods of `period` s ahead of its loop's time an arm computes its
     /// poses: enough that, after stamping each command `delay` early, the newest command is
-    /// still `horizon` past the present until the next period (plus [`LEAD_MARGIN`]). A
-    /// driver that steps at each command needs none: it is commanded `delay` in the past.
-    pub fn lead_periods(&self, period: f64) -> u32 {
+    /// still `horizon` past the present until the next period, plus [`LEAD_MARGIN`], plus a
+    /// `reserve` (s) of commands for a stall of the loop shorter than the one that faults
+    /// `host_stall` (the cell's `deadline`): a stall the agent rides out never leaves the
+    /// robot without its commands. A driver that steps at each command needs none: it is
+    /// commanded `delay` in the past.
+    pub fn lead_periods(&self, period: f64, reserve: f64) -> u32 {
         if self.horizon <= 0.0 || period <= 0.0 {
             return 0;
         }
-        ((self.delay + self.horizon + period + LEAD_MARGIN) / period).ceil() as u32
+        let ahead = self.delay + self.horizon + period + LEAD_MARGIN + reserve.max(0.0);
+        (ahead / period).ceil() as u32
     }
 }
 
