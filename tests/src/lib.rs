@@ -288,3 +288,13 @@ pub fn egm_emulator(
     args.extend(extra.iter().map(String::as_str));
     Process::spawn(name, &args)
 }
+
+/// A cell's text with `deadline = 10` (after its `time_scaling` line): the tests that run many
+/// processes on two cores give a stall 50 ms (at 200 Hz) before it faults `host_stall`.
+pub fn shared_cores(text: String) -> String {
+    text.replacen(
+        "time_scaling = true",
+        "time_scaling = true\ndeadline = 10",
+        1,
+    )
+}

@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use armada_e2e::{Process, cell_copy, egm_emulator, free_udp, run_armada, serial, workspace_root};
+use armada_e2e::{
+    Process, cell_copy, egm_emulator, free_udp, run_armada, serial, shared_cores, workspace_root,
+};
 use armada_motion::Cell;
 
 const T: Duration = Duration::from_secs(240);
@@ -16,7 +18,8 @@ fn egm_cell(name: &str) -> (PathBuf, Cell) {
         "launch/cells/paper-circle-egm.toml",
         &format!("egm-{name}"),
         "paper-circle-egm.toml",
-        |mut text| {
+        |text| {
+            let mut text = shared_cores(text);
             for fixed in ["127.0.0.1:6511", "127.0.0.1:6512"] {
                 text = text.replace(fixed, &free_udp().unwrap());
             }

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use armada_e2e::{Process, cell_copy, egm_emulator, free_udp, run_armada, serial};
+use armada_e2e::{Process, cell_copy, egm_emulator, free_udp, run_armada, serial, shared_cores};
 use armada_motion::{Cell, DriverSpec};
 
 const T: Duration = Duration::from_secs(240);
@@ -38,7 +38,9 @@ fn mixed_cell(name: &str, ip: &str, extra: &str) -> PathBuf {
         "launch/cells/four-arm-carry.toml",
         &format!("mixed-{name}"),
         "four-arm-carry-mixed.toml",
-        |mut text| {
+        |text| {
+            // Nine processes on two cores: a deadline of 10 periods (50 ms) for stalls.
+            let mut text = shared_cores(text);
             for (id, table) in tables {
                 let line = format!("id = \"{id}\"\n");
                 assert!(text.contains(&line), "{id}");
@@ -137,7 +139,7 @@ fn four_arm_carry_on_egm_rtde_and_sim_arms_is_as_close_as_all_sim_only_when_comm
         "launch/cells/four-arm-carry.toml",
         "mixed-sim",
         "four-arm-carry.toml",
-        |t| t,
+        shared_cores,
     )
     .unwrap());
     let ahead = run_driven("ahead", "127.0.0.61", "");

@@ -182,7 +182,7 @@ fn rtde_cell(name: &str, ip: &str) -> PathBuf {
         "paper-circle-rtde.toml",
         |text| {
             assert!(text.contains("follows = \"r2\""));
-            text.replace("follows = \"r2\"", &driver)
+            armada_e2e::shared_cores(text.replace("follows = \"r2\"", &driver))
         },
     )
     .unwrap()
