@@ -1,7 +1,8 @@
-//! Helpers every networked driver and emulator shares: the poison-tolerant lock and the
-//! socket-error mapping into [`DriverError::Link`].
+//! Helpers every networked driver and emulator shares: the poison-tolerant lock, the
+//! socket-error mapping into [`DriverError::Link`], and an emulated controller's cycle clock.
 
 use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 use super::DriverError;
 
@@ -17,4 +18,21 @@ pub(crate) fn link(what: &'static str) -> impl Fn(std::io::Error) -> DriverError
         what,
         detail: e.to_string(),
     }
+}
+
+/// An emulated controller's cycle clock: sleeps until cycle `k` (of `cycle` s from `started`,
+/// shifted by `jitter` s), then skips the cycles missed if it woke more than a cycle late, as a
+/// real-time controller's overrun would (rather than sending a burst of stale messages).
+/// Returns the nominal time of the cycle it runs, s after `started`.
+pub(crate) fn next_cycle(started: Instant, cycle: f64, k: &mut u64, jitter: f64) -> f64 {
+    let at = started + Duration::from_secs_f64((*k as f64 * cycle + jitter).max(0.0));
+    let wait = at.saturating_duration_since(Instant::now());
+    if !wait.is_zero() {
+        std::thread::sleep(wait);
+    }
+    let due = (started.elapsed().as_secs_f64() / cycle) as u64;
+    if due > *k + 1 {
+        *k = due;
+    }
+    *k as f64 * cycle
 }

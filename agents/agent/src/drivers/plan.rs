@@ -54,6 +54,22 @@ impl Plan {
         }
     }
 
+    /// The commanded joints at `t` (ns since the Unix epoch), or else the first of `fallbacks`
+    /// there is (a driver stopped before any command holds the robot's first state), or
+    /// none.
+    pub fn positions_at_or(&self, t: u64, fallbacks: [Option<&[f64]>; 2]) -> Vec<f64> {
+        let (mut q, mut v) = (Vec::new(), Vec::new());
+        if self.sample_into(t, &mut q, &mut v) {
+            return q;
+        }
+        fallbacks
+            .into_iter()
+            .flatten()
+            .next()
+            .map(<[f64]>::to_vec)
+            .unwrap_or_default()
+    }
+
     /// The commanded joints and joint velocities at `t` (ns since the Unix epoch), written into
     /// `positions` and `velocities` (resized to the command's length). Returns `false` (and
     /// writes nothing) when there is no command.

@@ -6,7 +6,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use prost::Message;
 use rand::{Rng, SeedableRng};
@@ -18,7 +18,7 @@ use super::proto::{
     RapidCtrlExecStateType,
 };
 use crate::clock::{add_seconds, unix_nanos};
-use crate::drivers::common::{link, lock};
+use crate::drivers::common::{link, lock, next_cycle};
 use crate::drivers::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 
 /// Convergence condition of the emulated `EGMActJoint \J1..\J6`, degrees: `mciConvergenceMet`
@@ -282,19 +282,7 @@ impl Controller {
             } else {
                 0.0
             };
-            let send_at = self.started + Duration::from_secs_f64((nominal + jitter).max(0.0));
-            let wait = send_at.saturating_duration_since(Instant::now());
-            if !wait.is_zero() {
-                std::thread::sleep(wait);
-            }
-            // Woken more than a cycle late (a loaded machine): the cycles missed are skipped,
-            // as a real-time controller's overrun would, rather than sent in a burst of stale
-            // messages stamped in the past.
-            let due = (self.started.elapsed().as_secs_f64() / cycle) as u64;
-            if due > k + 1 {
-                k = due;
-            }
-            let nominal = k as f64 * cycle;
+            let nominal = next_cycle(self.started, cycle, &mut k, jitter);
             self.receive(shared);
             self.step(nominal, k);
             let state = self.servo.read();

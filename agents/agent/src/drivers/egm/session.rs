@@ -195,14 +195,13 @@ impl EgmSession {
     /// From `now` (ns) on, corrections hold the plan's joints at `now` with zero speed, for
     /// `hold` s, and then no correction is sent.
     pub fn stop(&mut self, now: u64, hold: f64) {
-        let (mut q, mut v) = (Vec::new(), Vec::new());
-        if !self.plan.sample_into(now, &mut q, &mut v) {
-            q = self
-                .initial
-                .clone()
-                .or_else(|| self.measured.as_ref().map(|m| m.positions.clone()))
-                .unwrap_or_default();
-        }
+        let q = self.plan.positions_at_or(
+            now,
+            [
+                self.initial.as_deref(),
+                self.measured.as_ref().map(|m| m.positions.as_slice()),
+            ],
+        );
         self.stopped = Some((add_seconds(now, hold), q));
     }
 

@@ -30,7 +30,7 @@ use super::variables::{
     REGISTERS, Register, input_type, output_type, robot_mode, runtime_state, safety_mode,
 };
 use crate::clock::{add_seconds, unix_nanos};
-use crate::drivers::common::{link, lock};
+use crate::drivers::common::{link, lock, next_cycle};
 use crate::drivers::{ArmDriver, DriverError, JointState, SimServo, SimServoConfig};
 
 /// Most RTDE clients served at once (a real controller takes a few); more are closed.
@@ -380,18 +380,7 @@ impl Controller {
             } else {
                 0.0
             };
-            let at = self.started + Duration::from_secs_f64((nominal + jitter).max(0.0));
-            let wait = at.saturating_duration_since(Instant::now());
-            if !wait.is_zero() {
-                std::thread::sleep(wait);
-            }
-            // Woken more than a cycle late: the missed cycles are skipped, as a real-time
-            // controller's overrun would, not sent in a burst.
-            let due = (self.started.elapsed().as_secs_f64() / cycle) as u64;
-            if due > k + 1 {
-                k = due;
-            }
-            let nominal = k as f64 * cycle;
+            let nominal = next_cycle(self.started, cycle, &mut k, jitter);
             self.accept();
             self.read_scripts();
             self.read_clients();

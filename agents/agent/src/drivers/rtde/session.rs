@@ -255,14 +255,13 @@ impl RtdeSession {
     /// From `now` (ns) on, answers hold the plan's joints at `now` in servo mode for `hold` s,
     /// then ask the program to `stopj` and end for another `hold` s, then stop.
     pub fn stop(&mut self, now: u64, hold: f64) {
-        let (mut q, mut v) = (Vec::new(), Vec::new());
-        if !self.plan.sample_into(now, &mut q, &mut v) {
-            q = self
-                .initial
-                .clone()
-                .or_else(|| self.measured.as_ref().map(|m| m.positions.clone()))
-                .unwrap_or_default();
-        }
+        let q = self.plan.positions_at_or(
+            now,
+            [
+                self.initial.as_deref(),
+                self.measured.as_ref().map(|m| m.positions.as_slice()),
+            ],
+        );
         self.stopping = Some(Stopping { at: now, hold, q });
     }
 
