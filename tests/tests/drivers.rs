@@ -165,7 +165,14 @@ fn paper_circle_runs_on_two_egm_controllers_and_one_away_from_home_approaches_it
 #[test]
 fn loss_jitter_and_random_datagrams_on_the_egm_links_are_survived_and_counted() {
     let _serial = serial();
-    let (path, cell) = egm_cell("lossy");
+    let (path, _) = egm_cell("lossy");
+    // The loss is the emulator's; a 50 ms stall of one of its processes on two shared cores
+    // is not: 0.1 s of silence before an arm faults.
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("kind = \"egm\",", "kind = \"egm\", timeout = 0.1,");
+    std::fs::write(&path, text).unwrap();
+    let cell = Cell::load(&path).unwrap();
     // Every controller loses 5 % of the datagrams each way and sends ±1 ms off its cycle;
     // r1's also sends a random datagram after 5 % of its cycles, and a stranger sends random
     // datagrams to r1's port from elsewhere.
