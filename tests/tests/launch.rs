@@ -17,8 +17,19 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-/// Rows of a run CSV: (t, TCP pose in the arm's base, joints).
-fn read_csv(path: &Path, dof: usize) -> Vec<(f64, Isometry3<f64>, Vec<f64>)> {
+/// One row of a run CSV.
+struct Row {
+    /// Phase time, s.
+    t: f64,
+    /// TCP pose in the arm's base.
+    pose: Isometry3<f64>,
+    joints: Vec<f64>,
+    /// The instant a measured row describes (`unix_ns`, measured CSVs only).
+    unix_ns: Option<u64>,
+}
+
+/// Rows of a run CSV (`measured`: the file has the `unix_ns` column).
+fn read_csv(path: &Path, dof: usize, measured: bool) -> Vec<Row> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap();
@@ -26,21 +37,35 @@ fn read_csv(path: &Path, dof: usize) -> Vec<(f64, Isometry3<f64>, Vec<f64>)> {
     for j in 1..=dof {
         expected.push_str(&format!(",j{j}"));
     }
+    if measured {
+        expected.push_str(",unix_ns");
+    }
     assert_eq!(header, expected, "{}", path.display());
     lines
         .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            assert_eq!(v.len(), 8 + dof);
+            let fields: Vec<&str> = l.split(',').collect();
+            assert_eq!(fields.len(), 8 + dof + usize::from(measured), "{l}");
+            let v: Vec<f64> = fields[..8 + dof]
+                .iter()
+                .map(|x| x.parse().unwrap())
+                .collect();
             let pose = Isometry3::from_parts(
                 Translation3::new(v[1], v[2], v[3]),
                 UnitQuaternion::from_quaternion(Quaternion::new(v[4], v[5], v[6], v[7])),
             );
-            (v[0], pose, v[8..].to_vec())
+            Row {
+                t: v[0],
+                pose,
+                joints: v[8..].to_vec(),
+                unix_ns: measured.then(|| fields[8 + dof].parse().unwrap()),
+            }
         })
         .collect()
 }
 
-/// Recomputes each slave's largest |x|, |y|, |z| error (mm) from the measured CSVs.
+/// Recomputes each slave's largest |x|, |y|, |z| error (mm) from the measured CSVs, as the
+/// report defines it: each slave sample against its constraint on the leader's pose at the
+/// same instant (`unix_ns`), interpolated between the leader's two samples around it.
 fn maxima_from_csvs(cell: &Cell, dir: &Path) -> Vec<(String, [f64; 3])> {
     let setup = Setup::new(cell).unwrap();
     let scale = armada_motion::plan(cell).unwrap().time_scale;
@@ -50,31 +75,47 @@ fn maxima_from_csvs(cell: &Cell, dir: &Path) -> Vec<(String, [f64; 3])> {
             continue;
         };
         let l = &cell.arms[*leader];
-        let lrows = read_csv(&dir.join(format!("{}.measured.csv", l.id)), l.chain().dof());
-        let srows = read_csv(
-            &dir.join(format!("{}.measured.csv", arm.id)),
-            arm.chain().dof(),
-        );
-        let mut max = [0.0f64; 3];
-        // Pair rows of the same control period by their phase; a phase that repeats (resting at
-        // the end, a hold) has no unique period and is left out, as in the report.
-        let unique = |rows: &Vec<(f64, Isometry3<f64>, Vec<f64>)>| -> Vec<(f64, Isometry3<f64>)> {
+        let read = |a: &armada_motion::Arm| {
+            read_csv(
+                &dir.join(format!("{}.measured.csv", a.id)),
+                a.chain().dof(),
+                true,
+            )
+        };
+        // A phase that repeats (resting at the end, a hold) is left out, as in the report.
+        let unique = |rows: Vec<Row>| -> Vec<(u64, f64, Isometry3<f64>)> {
             let key = |t: f64| (t * 1e9).round() as i64;
             let mut count = std::collections::BTreeMap::new();
-            for r in rows {
-                *count.entry(key(r.0)).or_insert(0) += 1;
+            for r in &rows {
+                *count.entry(key(r.t)).or_insert(0) += 1;
             }
-            rows.iter()
-                .filter(|r| count[&key(r.0)] == 1)
-                .map(|r| (r.0, r.1))
+            rows.into_iter()
+                .filter(|r| count[&key(r.t)] == 1)
+                .map(|r| (r.unix_ns.unwrap(), r.t, r.pose))
                 .collect()
         };
-        let lrows = unique(&lrows);
-        for (t, pose) in unique(&srows).iter().filter(|r| r.0 >= 0.0) {
-            let Some((_, lpose)) = lrows.iter().find(|r| (r.0 - t).abs() < 1e-9) else {
+        let lead: std::collections::BTreeMap<u64, Isometry3<f64>> = unique(read(l))
+            .into_iter()
+            .map(|(w, _, p)| (w, p))
+            .collect();
+        let mut max = [0.0f64; 3];
+        for (wall, t, pose) in unique(read(arm)).into_iter().filter(|r| r.1 >= 0.0) {
+            let (Some((&ta, a)), Some((&tb, b))) =
+                (lead.range(..=wall).next_back(), lead.range(wall..).next())
+            else {
                 continue;
             };
-            let u = setup.path.sample(*t, scale).progress;
+            // Not across a gap in the leader's stream (the report's 50 ms).
+            if tb - ta > 50_000_000 {
+                continue;
+            }
+            let f = if tb == ta {
+                0.0
+            } else {
+                (wall - ta) as f64 / (tb - ta) as f64
+            };
+            let lpose = a.lerp_slerp(b, f);
+            let u = setup.path.sample(t, scale).progress;
             let constraint = l.base * lpose * rel.at(u);
             let (p, _) = relative_error(&constraint, &(arm.base * pose));
             for c in 0..3 {
@@ -108,22 +149,22 @@ fn every_example_cell_launches_and_reports() {
         assert_eq!(out.code(), Some(0), "{name}: {out:?}");
         for arm in &cell.arms {
             let dof = arm.chain().dof();
-            let commanded = read_csv(&dir.join(format!("{}.csv", arm.id)), dof);
-            let measured = read_csv(&dir.join(format!("{}.measured.csv", arm.id)), dof);
+            let commanded = read_csv(&dir.join(format!("{}.csv", arm.id)), dof, false);
+            let measured = read_csv(&dir.join(format!("{}.measured.csv", arm.id)), dof, true);
             assert!(
                 commanded.len() > 150 && measured.len() > 150,
                 "{name}/{}",
                 arm.id
             );
             assert!(
-                commanded.last().unwrap().0 >= 1.0 - 1e-9,
+                commanded.last().unwrap().t >= 1.0 - 1e-9,
                 "{name}/{}: ends early",
                 arm.id
             );
             // The commanded pose is the arm's own base-frame TCP of its joints.
-            for (_, pose, q) in commanded.iter().step_by(37) {
-                let tcp = arm.tcp(q).unwrap();
-                assert!((tcp.translation.vector - pose.translation.vector).norm() < 1e-6);
+            for row in commanded.iter().step_by(37) {
+                let tcp = arm.tcp(&row.joints).unwrap();
+                assert!((tcp.translation.vector - row.pose.translation.vector).norm() < 1e-6);
             }
         }
         assert!(dir.join("run.mcap").exists());

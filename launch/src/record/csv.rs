@@ -1,7 +1,8 @@
 //! `<arm>.csv` (commanded) and `<arm>.measured.csv`, written row by row as samples arrive.
 //!
 //! Measured rows are the arm's joint samples in arrival order, with the TCP from forward
-//! kinematics. Commanded rows are the arm's planned samples it executed, in stamp order, with
+//! kinematics and a last column `unix_ns`: the instant the sample describes (arms on their own
+//! controllers' cycles measure at different instants, so compare two arms by it, not by `t`). Commanded rows are the arm's planned samples it executed, in stamp order, with
 //! the joints from the same IK the agent runs (near the previous row). A planned sample may be
 //! published ahead of its time and revised until then, so planned samples wait in a small
 //! window and are taken once the arm has measured [`SETTLE_NS`] past their stamp; at the end,
@@ -13,6 +14,7 @@
 //! pose per line), which [`CsvWriters::finish`] reads back line by line into `<arm>.csv`.
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufRead as _, BufReader, BufWriter, Write as _};
 use std::path::{Path, PathBuf};
@@ -55,10 +57,10 @@ pub struct CsvWriters {
     line: String,
 }
 
-fn create(path: &Path, dof: usize) -> anyhow::Result<BufWriter<File>> {
+fn create(path: &Path, header: &str) -> anyhow::Result<BufWriter<File>> {
     let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
     let mut w = BufWriter::new(file);
-    writeln!(w, "{}", csv_header(dof))?;
+    writeln!(w, "{header}")?;
     Ok(w)
 }
 
@@ -73,8 +75,11 @@ impl CsvWriters {
                 .with_context(|| format!("cannot create {}", scratch_path.display()))?;
             arms.push(ArmCsv {
                 arm: i,
-                commanded: create(&dir.join(format!("{}.csv", arm.id)), dof)?,
-                measured: create(&dir.join(format!("{}.measured.csv", arm.id)), dof)?,
+                commanded: create(&dir.join(format!("{}.csv", arm.id)), &csv_header(dof))?,
+                measured: create(
+                    &dir.join(format!("{}.measured.csv", arm.id)),
+                    &format!("{},unix_ns", csv_header(dof)),
+                )?,
                 scratch: BufWriter::new(scratch),
                 scratch_path,
                 pending: BTreeMap::new(),
@@ -122,6 +127,10 @@ impl CsvWriters {
                 if let Ok(tcp) = arm.tcp(&j.positions) {
                     self.line.clear();
                     csv_row(&mut self.line, j.stamp.phase_time, &tcp, &j.positions);
+                    if self.line.ends_with('\n') {
+                        self.line.pop();
+                    }
+                    let _ = writeln!(self.line, ",{}", j.stamp.unix_nanos);
                     a.measured.write_all(self.line.as_bytes())?;
                 }
             }
