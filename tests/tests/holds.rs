@@ -225,3 +225,50 @@ fn a_host_stall_is_named_and_ridden_out_or_held_as_the_cell_says() {
     assert_eq!(r2["outcome"], "held", "{r2}");
     assert_eq!(r2["by"], "r1", "{r2}");
 }
+
+/// Every agent of four-arm-carry stalls 0.2 s at phase 1 s, as when the whole machine stops
+/// them: four times the master's preview (10 periods of 5 ms), so periods went unpublished.
+/// With `on_stall = "rebase"` (the default of an all-simulated cell) the master pauses the
+/// group's time law over the unpublished part, and every arm goes on from the last published
+/// phase together: no fault (no joint jumps past its velocity limit, no stale leader), every
+/// arm finishes the path, and the pause is in each report as a stall.
+#[test]
+fn a_whole_group_stall_past_the_preview_is_rebased_and_every_arm_finishes() {
+    let _serial = serial();
+    let (cell, m, procs) = group("launch/cells/four-arm-carry.toml", |_| {
+        &["--stall-at", "1.0", "--stall-for", "0.2", "--until", "2.0"]
+    });
+    m.wait_until(RUN, "every arm finished or faulted", |l| {
+        cell.arms.iter().all(|a| {
+            l.status(a.id.as_str()).is_some_and(|(_, s)| {
+                matches!(s, ArmState::Finished | ArmState::Fault { .. })
+                    || (matches!(s, ArmState::Holding { .. }) && any_fault(l, &cell).is_some())
+            })
+        })
+    })
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    m.send(Command::Shutdown).unwrap();
+    for p in procs {
+        let name = p.name().to_string();
+        let (code, out) = p.finish(Duration::from_secs(20));
+        let report = out
+            .lines()
+            .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .unwrap_or_else(|| panic!("{name} printed no report: {out}"));
+        assert_eq!(code, Some(0), "{name}: {report}");
+        assert_eq!(report["outcome"], "finished", "{name}: {report}");
+        assert!(
+            report["host_stalls"].as_u64().unwrap() >= 1,
+            "{name}: {report}"
+        );
+        assert!(
+            report["longest_host_stall_ms"].as_f64().unwrap() >= 190.0,
+            "{name}: {report}"
+        );
+        assert!(
+            (report["phase"].as_f64().unwrap() - 2.0).abs() < 1e-6,
+            "{name}: {report}"
+        );
+    }
+}

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use armada_motion::plan::Setup;
-use armada_motion::{Cell, Plan, Role as CellRole, plan_with};
+use armada_motion::{Cell, Preflight, Role as CellRole};
 use armada_protocol::{Calibration, FaultCode, Stream, key};
 use nalgebra::{Isometry3, Translation3, Vector3};
 use zenoh::Wait;
@@ -105,32 +105,15 @@ fn calibration_of(cell: &Cell, i: usize, base_error: f64) -> Result<Calibration,
     ))
 }
 
-/// Preflight of the whole group's derived path (each agent checks it itself). Running needs
-/// only this arm's joints, so the rest is dropped: memory per agent does not grow with the
-/// group (a 10-minute 1 kHz plan of four arms is ~0.5 GB in full). A failed preflight gives an
-/// empty plan (nothing will move) and the fault to report.
-fn preflight(cell: &Cell, me: usize, until: Option<f64>) -> (Plan, Setup, Option<Fault>) {
-    match plan_with(cell, until).and_then(|p| Ok((p, Setup::new(cell)?))) {
-        Ok((mut p, s)) => {
-            for (i, a) in p.arms.iter_mut().enumerate() {
-                a.tcp = Vec::new();
-                a.world = Vec::new();
-                a.relative_error = Vec::new();
-                if i != me {
-                    a.joints = Vec::new();
-                }
-            }
-            (p, s, None)
-        }
+/// Preflight of the whole group's derived path (each agent checks it itself), streamed one
+/// period at a time: nothing of the path is kept (running derives this arm's joints when it
+/// needs them, [`Setup::joints_at`]), so an agent's memory grows neither with the cell's length
+/// nor with its number of arms. A failed preflight gives `None` (nothing will move) and the
+/// fault to report.
+fn preflight(cell: &Cell, until: Option<f64>) -> (Option<Preflight>, Setup, Option<Fault>) {
+    match armada_motion::preflight(cell, until).and_then(|p| Ok((p, Setup::new(cell)?))) {
+        Ok((p, s)) => (Some(p), s, None),
         Err(e) => {
-            let empty = Plan {
-                times: vec![0.0],
-                progress: vec![0.0],
-                arms: Vec::new(),
-                time_scale: 1.0,
-                approach: 0.0,
-                summary: Vec::new(),
-            };
             let n = cell.arms.len();
             let setup = Setup {
                 path: armada_motion::trajectory::MasterPath::new(Isometry3::identity(), Vec::new()),
@@ -140,7 +123,7 @@ fn preflight(cell: &Cell, me: usize, until: Option<f64>) -> (Plan, Setup, Option
                 approaching: vec![false; n],
             };
             let fault = Fault::new(FaultCode::PreflightFailed, e.to_string());
-            (empty, setup, Some(fault))
+            (None, setup, Some(fault))
         }
     }
 }
@@ -163,7 +146,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     };
     let cell_name = cell.name.clone();
     let id = cell.arms[me].id.clone();
-    let (plan, setup, preflight_fault) = preflight(&cell, me, cfg.until);
+    let (preflight, setup, preflight_fault) = preflight(&cell, cfg.until);
 
     // The session (a secured cell: this arm's certificate and the cell's access control),
     // then everything this arm publishes and listens to.
@@ -226,16 +209,16 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         cell_lead_ms = lead_max_ns as f64 * 1e-6,
         "commanding ahead by the driver's delay"
     );
-    let timing = cfg.timing.as_ref().map(|p| {
-        let seconds = plan.times.last().copied().unwrap_or(0.0) + plan.approach + 10.0;
-        let master = matches!(role, Role::Master(_));
-        crate::timing::TimingLog::new(p, (seconds / period).ceil() as usize, master)
-    });
+    let timing = cfg
+        .timing
+        .as_ref()
+        .map(crate::timing::TimingLog::new)
+        .transpose()?;
     let mut ctx = Ctx {
         me,
         id,
         cell_name,
-        plan,
+        preflight,
         setup,
         period,
         period_ns,
@@ -341,14 +324,14 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         phase: ctx.phase,
     };
     let _ = session.close().wait();
-    if let Some(t) = &ctx.timing {
-        t.write()?;
+    if let Some(t) = ctx.timing.take() {
         if t.dropped() > 0 {
             tracing::warn!(
                 dropped = t.dropped(),
-                "timing records beyond the limit were dropped"
+                "timing records were dropped (the writer fell behind)"
             );
         }
+        t.finish()?;
     }
     Ok(report)
 }

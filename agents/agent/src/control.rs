@@ -36,6 +36,14 @@ impl Role {
         }
     }
 
+    /// This agent's own loop was stalled; its tick for execution time `w` runs `late_ns` late
+    /// (`on_stall = "rebase"`).
+    fn rebase(&mut self, ctx: &mut Ctx, w: u64, late_ns: u64) {
+        if let Role::Master(m) = self {
+            m.rebase(ctx, w, late_ns);
+        }
+    }
+
     /// Brakes for a hold that began.
     fn brake_pending(&mut self, ctx: &mut Ctx) {
         let Some(h) = ctx.pending_hold.take() else {
@@ -217,19 +225,6 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
     if ctx.hung {
         return None;
     }
-    if let Some((at, seconds)) = settings.stall_at
-        && started
-        && ctx.phase >= at
-        && !ctx.stalled_on_purpose
-    {
-        tracing::error!(
-            phase = ctx.phase,
-            seconds,
-            "stalling on purpose (test fault injection)"
-        );
-        ctx.stalled_on_purpose = true;
-        std::thread::sleep(Duration::from_secs_f64(seconds));
-    }
     // Before its own start, the master publishes for a follower that leads further ahead.
     if let (Some(s), Role::Master(m)) = (ctx.start_at, &mut *role)
         && w < s
@@ -293,6 +288,14 @@ fn on_stall(ctx: &mut Ctx, role: &mut Role, late_ns: u64, w: u64) {
             late_ms = ms,
             "host stall ridden out (on_stall = \"ride\"): the missed periods are computed now"
         ),
+        OnStall::Rebase => {
+            tracing::warn!(
+                late_ms = ms,
+                "host stall ridden out (on_stall = \"rebase\"): the missed periods are computed \
+                 now, the group's path goes on from where it was published"
+            );
+            role.rebase(ctx, w, late_ns);
+        }
     }
 }
 
@@ -383,6 +386,21 @@ pub(crate) fn run(
         if ctx.start_at.is_some_and(|s| w >= s) {
             ctx.stats.compute.push(t0.elapsed().as_secs_f64() * 1e6);
         }
+        // Fault injection: the host does not run this loop for a while, between two periods
+        // (where a real stall descheduling it finds it waiting).
+        if let Some((at, seconds)) = settings.stall_at
+            && ctx.start_at.is_some_and(|s| w >= s)
+            && ctx.phase >= at
+            && !ctx.stalled_on_purpose
+        {
+            tracing::error!(
+                phase = ctx.phase,
+                seconds,
+                "stalling on purpose (test fault injection)"
+            );
+            ctx.stalled_on_purpose = true;
+            std::thread::sleep(Duration::from_secs_f64(seconds));
+        }
 
         // The next tick: on the group's grid once a start is known (the loop's grid is the
         // group's shifted by this arm's lead, a whole number of periods).
@@ -397,7 +415,7 @@ pub(crate) fn run(
         let now = unix_nanos();
         // Riding out a host stall, the periods missed are computed (up to a second of them):
         // skipping would make the path jump.
-        let far = if ctx.cell.on_stall == OnStall::Ride && ctx.start_at.is_some() {
+        let far = if ctx.cell.on_stall != OnStall::Hold && ctx.start_at.is_some() {
             (1_000_000_000 / period_ns).max(10)
         } else {
             10

@@ -1,4 +1,4 @@
-//! [`Ctx`]: what every role may use — the arm (chain, IK, limits), its plan, the driver, the
+//! [`Ctx`]: what every role may use — the arm (chain, IK, limits), its preflight, the driver, the
 //! publishers, the group as this agent sees it, timing and statistics. It knows nothing of
 //! roles: a role gets `&mut Ctx` on every call.
 
@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicU64;
 use std::time::Instant;
 
 use armada_motion::plan::{Setup, tip_target};
-use armada_motion::{Arm, Cell, Plan};
+use armada_motion::{Arm, Cell, Preflight};
 use armada_protocol::{ArmId, ArmState, CellName, Command, FaultCode};
 use nalgebra::Isometry3;
 
@@ -67,8 +67,8 @@ pub(crate) struct Ctx {
     pub id: ArmId,
     /// The cell's name.
     pub cell_name: CellName,
-    /// The preflighted plan (only this arm's joints are kept).
-    pub plan: Plan,
+    /// What the passed preflight says (`None`: it failed, nothing moves).
+    pub preflight: Option<Preflight>,
     /// The master's path and the coupling captured at the start.
     pub setup: Setup,
     /// Control period, s.
@@ -180,32 +180,42 @@ impl Ctx {
 
     /// The last phase of the path, s.
     pub fn end_phase(&self) -> f64 {
-        self.plan.times.last().copied().unwrap_or(0.0)
+        self.preflight.as_ref().map_or(0.0, |p| p.end)
+    }
+
+    /// The group's time scale (1 = as specified).
+    pub fn time_scale(&self) -> f64 {
+        self.preflight.as_ref().map_or(1.0, |p| p.time_scale)
+    }
+
+    /// The approach's duration, s.
+    pub fn approach(&self) -> f64 {
+        self.preflight.as_ref().map_or(0.0, |p| p.approach)
     }
 
     /// Whether the arm can start: preflight passed and it stands at its home.
     pub fn ready(&self) -> bool {
-        !self.plan.arms.is_empty() && self.homing.is_none()
+        self.preflight.is_some() && self.homing.is_none()
     }
 
-    /// Joints of this arm's offline plan at phase `t` (linear between samples).
+    /// This arm's planned joints at phase `t` (its approach, then its derived path from the
+    /// master's, solved near the last commanded joints): what the offline plan holds at its
+    /// samples, derived when needed (braking along the path, the approach) instead of kept.
     pub fn plan_joints(&self, t: f64) -> Vec<f64> {
-        let Some(ap) = self.plan.arms.get(self.me) else {
+        let Some(p) = &self.preflight else {
             return self.prev_q.clone();
         };
-        let times = &self.plan.times;
-        if times.is_empty() || ap.joints.is_empty() {
-            return self.prev_q.clone();
+        match self
+            .setup
+            .joints_at(&self.cell, self.me, t, p.end, p.time_scale, &self.prev_q)
+        {
+            Ok(q) => q,
+            Err(e) => {
+                // Preflight solved this path; keep still rather than jump.
+                tracing::warn!(error = %e, t, "planned joints not solved");
+                self.prev_q.clone()
+            }
         }
-        let x = ((t - times[0]) / self.period).clamp(0.0, (times.len() - 1) as f64);
-        let i = (x.floor() as usize).min(times.len() - 1);
-        let j = (i + 1).min(times.len() - 1);
-        let f = x - i as f64;
-        ap.joints[i]
-            .iter()
-            .zip(&ap.joints[j])
-            .map(|(a, b)| a + (b - a) * f)
-            .collect()
     }
 
     /// The master path's progress u ∈ [0, 1] at phase `t`.
@@ -213,7 +223,7 @@ impl Ctx {
         if t < 0.0 {
             0.0
         } else {
-            self.setup.path.sample(t, self.plan.time_scale).progress
+            self.setup.path.sample(t, self.time_scale()).progress
         }
     }
 
@@ -223,7 +233,7 @@ impl Ctx {
         if self.phase.is_finite() {
             self.phase
         } else {
-            -self.plan.approach - self.period
+            -self.approach() - self.period
         }
     }
 

@@ -8,7 +8,7 @@ pub const BRAKE_TIME: f64 = 0.3;
 
 /// Rate changes remembered: a change that takes effect in the future (after the commands
 /// already given to the arms) leaves the law before it as it was, for a few changes.
-const SEGMENTS: usize = 4;
+const SEGMENTS: usize = 8;
 
 /// One piece of the law: from its anchor on, a linear ramp from `r0` to `r1`, then constant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,6 +141,58 @@ impl Schedule {
         self.len += 1;
     }
 
+    /// A pause of the whole law (`on_stall = "rebase"`): from wall time `from` the phase stands
+    /// at its value there until `until`, then the law goes on as it was, shifted by
+    /// `until − from` (a ramp in progress continues where it was; changes anchored after
+    /// `from` move with it). Times before `from` keep the law they had.
+    pub fn pause(&mut self, from: f64, until: f64) {
+        let by = until - from;
+        if by.is_nan() || by <= 0.0 {
+            return;
+        }
+        let seg = *self.at(from);
+        let p = seg.phase(from);
+        let r = seg.rate(from);
+        let elapsed = (from - seg.anchor_wall).max(0.0);
+        let stand = Segment {
+            anchor_wall: from,
+            anchor_phase: p,
+            r0: 0.0,
+            r1: 0.0,
+            ramp: 0.0,
+        };
+        let cont = Segment {
+            anchor_wall: until,
+            anchor_phase: p,
+            r0: r,
+            r1: seg.r1,
+            ramp: (seg.ramp - elapsed).max(0.0),
+        };
+        let mut all: Vec<Segment> = Vec::with_capacity(self.len + 2);
+        all.extend(
+            self.segments[..self.len]
+                .iter()
+                .filter(|s| s.anchor_wall < from),
+        );
+        all.push(stand);
+        all.push(cont);
+        all.extend(
+            self.segments[..self.len]
+                .iter()
+                .filter(|s| s.anchor_wall >= from)
+                .map(|s| Segment {
+                    anchor_wall: s.anchor_wall + by,
+                    // A change anchored exactly at `from` takes effect after the pause.
+                    ..*s
+                })
+                .filter(|s| s.anchor_wall > until),
+        );
+        let keep = all.len().min(SEGMENTS);
+        let first = all.len() - keep;
+        self.segments[..keep].copy_from_slice(&all[first..]);
+        self.len = keep;
+    }
+
     /// Whether the rate is (and stays) zero from `w` on.
     pub fn stopped(&self, w: f64) -> bool {
         self.target_rate() == 0.0 && self.rate(w) == 0.0
@@ -150,6 +202,40 @@ impl Schedule {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pause_stands_still_then_goes_on_shifted() {
+        let mut s = Schedule::new(0.0, 0.0, 0.4);
+        let before = s;
+        s.pause(1.0, 1.5);
+        assert_eq!(s.phase(0.7), before.phase(0.7));
+        assert!((s.phase(1.2) - 1.0).abs() < 1e-12);
+        assert_eq!(s.rate(1.2), 0.0);
+        assert!((s.phase(2.5) - before.phase(2.0)).abs() < 1e-12);
+        assert!((s.rate(2.5) - 1.0).abs() < 1e-12);
+        // During a ramp: the ramp goes on after the pause where it was.
+        let mut s = Schedule::new(0.0, 0.0, 0.4);
+        s.set_rate(1.0, 0.0);
+        let braking = s;
+        s.pause(1.1, 1.6);
+        for k in 0..100 {
+            let w = 1.1 + 0.5 + k as f64 * 0.01;
+            assert!((s.phase(w) - braking.phase(w - 0.5)).abs() < 1e-12, "{w}");
+            assert!((s.rate(w) - braking.rate(w - 0.5)).abs() < 1e-12, "{w}");
+        }
+        // A change in the future moves with the pause.
+        let mut s = Schedule::new(0.0, 0.0, 0.4);
+        s.set_rate(3.0, 0.0);
+        let later = s;
+        s.pause(2.0, 2.25);
+        assert!((s.phase(3.3) - later.phase(3.05)).abs() < 1e-12);
+        assert!((s.phase(9.0) - later.phase(9.0)).abs() < 1e-12);
+        // No pause for an empty or backwards interval.
+        let mut s = Schedule::new(0.0, 0.0, 0.4);
+        s.pause(2.0, 2.0);
+        s.pause(2.0, 1.0);
+        assert_eq!(s, Schedule::new(0.0, 0.0, 0.4));
+    }
 
     #[test]
     fn runs_at_rate_one() {

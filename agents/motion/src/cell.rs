@@ -161,9 +161,16 @@ pub enum OnStall {
     /// only choice, when any arm is on a real driver (the robot moved on, or stood, without
     /// its commands).
     Hold,
-    /// Ride it out: the agent computes the periods it missed and goes on, counting the stall
-    /// in its report. Only for a cell whose arms are all simulated (the default there).
+    /// Ride it out: the agent computes the periods it missed at the time law they had and
+    /// goes on, counting the stall in its report. Only for a cell whose arms are all
+    /// simulated. A master stalled past its preview leaves followers without samples for the
+    /// periods it missed, and they jump: prefer `rebase`.
     Ride,
+    /// Rebase: as `ride`, and a stalled master shifts the group's time law by the part of the
+    /// stall its published preview did not cover, so every arm goes on from where the
+    /// published path stopped, together, instead of jumping over the stall. Only for a cell
+    /// whose arms are all simulated (the default there).
+    Rebase,
 }
 
 /// A validated cell.
@@ -617,19 +624,24 @@ impl Resolver<'_> {
             .iter()
             .find(|a| !matches!(a.driver, crate::driver::DriverSpec::Sim(_)));
         let on_stall = match (&file.on_stall, real) {
-            (Some(o), Some(a)) if *o.get_ref() == OnStall::Ride => {
+            (Some(o), Some(a)) if *o.get_ref() != OnStall::Hold => {
+                let name = if *o.get_ref() == OnStall::Ride {
+                    "ride"
+                } else {
+                    "rebase"
+                };
                 return Err(self.err(
                     Some(o.span().start),
                     "on_stall",
                     format!(
-                        "\"ride\" is only for cells whose arms are all simulated; arm {} is on a real driver",
+                        "\"{name}\" is only for cells whose arms are all simulated; arm {} is on a real driver",
                         a.id
                     ),
                 ));
             }
             (Some(o), _) => *o.get_ref(),
             (None, Some(_)) => OnStall::Hold,
-            (None, None) => OnStall::Ride,
+            (None, None) => OnStall::Rebase,
         };
         Ok(Cell {
             name,

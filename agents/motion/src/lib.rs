@@ -16,6 +16,10 @@
 //!   preflight (reach, position / velocity / acceleration limits, branch flips) and group time
 //!   scaling; [`output`] writes the CSVs and `summary.json` (the SVG figures are drawn by
 //!   `armada-figures`, outside this crate).
+//! - [`preflight()`]: the same checks streamed one period at a time in bounded memory, for
+//!   agents and launchers that only need to know the path passes (and its time scale);
+//!   [`plan::Setup::joints_at`] gives an arm's planned joints at any phase instead of keeping
+//!   them.
 //! - [`calibrate`]: a base pose from points touched by two arms.
 //! - [`driver`]: each arm's `driver` table (simulated servo, ABB EGM, UR RTDE), checked on
 //!   load.
@@ -39,6 +43,7 @@ pub mod driver;
 pub mod output;
 pub mod plan;
 pub mod pose;
+pub mod preflight;
 pub mod trajectory;
 
 pub use cell::{
@@ -48,3 +53,4 @@ pub use cell::{
 pub use driver::{DriverSpec, EgmSpec, RtdeSpec, SimSpec};
 pub use error::{LimitKind, MotionError};
 pub use plan::{ArmPlan, ArmSummary, Plan, plan, plan_with};
+pub use preflight::{Preflight, preflight};

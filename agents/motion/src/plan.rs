@@ -8,19 +8,14 @@ use crate::MotionError;
 use crate::cell::{Arm, Cell, Role};
 use crate::coupling::Relative;
 use crate::error::LimitKind;
-use crate::pose::{pose_distance, relative_error};
+use crate::pose::pose_distance;
+use crate::preflight;
 use crate::trajectory::{MasterPath, quintic};
 
 /// Position tolerance for "already there" (m, rad).
 const SAME_POSE: f64 = 1e-9;
 /// Approach moves use this fraction of the velocity and acceleration limits.
 const APPROACH_MARGIN: f64 = 0.8;
-/// A joint moving more than this in one sample has jumped to another IK branch, rad.
-const FLIP_MIN: f64 = 0.5;
-/// Extra slow-down applied on top of the measured excess when time scaling.
-const SCALE_MARGIN: f64 = 1.01;
-/// Most re-planning rounds when time scaling.
-const MAX_SCALE_ROUNDS: usize = 6;
 
 /// One arm's planned samples (all arms share [`Plan::times`]).
 #[derive(Debug, Clone)]
@@ -174,6 +169,68 @@ impl Setup {
             approaching,
         })
     }
+
+    /// Arm `i`'s joints at approach time `t` (< 0; −`approach` is the approach's start): a
+    /// joint-space quintic from home to its start joints, or home if it does not approach.
+    pub fn approach_joints(&self, cell: &Cell, i: usize, t: f64) -> Vec<f64> {
+        let home = &cell.arms[i].home;
+        if !self.approaching.get(i).copied().unwrap_or(false) || self.approach <= 0.0 {
+            return home.clone();
+        }
+        let (s, _, _) = quintic((t + self.approach) / self.approach);
+        home.iter()
+            .zip(&self.start_joints[i])
+            .map(|(h, e)| h + (e - h) * s)
+            .collect()
+    }
+
+    /// Arm `i`'s planned TCP pose in the cell world at phase `t` ≥ 0 and time scale `scale`:
+    /// the master's path, carried down the coupling graph by each slave's constraint.
+    pub fn planned_world(&self, cell: &Cell, i: usize, t: f64, scale: f64) -> Isometry3<f64> {
+        let ms = self.path.sample(t, scale);
+        self.world_in_chain(cell, i, &ms.pose, ms.progress, cell.arms.len())
+    }
+
+    fn world_in_chain(
+        &self,
+        cell: &Cell,
+        i: usize,
+        master_tcp: &Isometry3<f64>,
+        u: f64,
+        depth: usize,
+    ) -> Isometry3<f64> {
+        let arm = &cell.arms[i];
+        match arm.role {
+            Role::Slave { leader, .. } if depth > 0 => {
+                let l = self.world_in_chain(cell, leader, master_tcp, u, depth - 1);
+                self.constraint(i, &l, u).unwrap_or(l)
+            }
+            _ => cell.arms[cell.master].base * master_tcp,
+        }
+    }
+
+    /// Arm `i`'s planned joints at phase `t` (the approach before 0, its derived path after,
+    /// solved near `near`), at time scale `scale`; `t` is clamped to `[−approach, end]`. What
+    /// the offline plan holds at its samples, computed when needed instead of kept.
+    pub fn joints_at(
+        &self,
+        cell: &Cell,
+        i: usize,
+        t: f64,
+        end: f64,
+        scale: f64,
+        near: &[f64],
+    ) -> Result<Vec<f64>, MotionError> {
+        let t = t.clamp(-self.approach, end.max(0.0));
+        if t < -1e-12 {
+            return Ok(self.approach_joints(cell, i, t));
+        }
+        let arm = &cell.arms[i];
+        let tcp = arm.base.inverse() * self.planned_world(cell, i, t, scale);
+        arm.solver
+            .solve_near(&tip_target(arm, &tcp), near, None)
+            .map_err(|e| ik_failure(arm, t, e))
+    }
 }
 
 /// A preflight error for an IK failure of `arm` at time `t`.
@@ -201,7 +258,8 @@ pub fn ik_failure(arm: &Arm, t: f64, e: KinematicsError) -> MotionError {
     }
 }
 
-fn robot(cell: &Cell, i: usize, source: KinematicsError) -> MotionError {
+/// A kinematics error of arm `i` of `cell`.
+pub(crate) fn robot(cell: &Cell, i: usize, source: KinematicsError) -> MotionError {
     MotionError::Robot {
         file: cell.file.clone(),
         arm: cell.arms[i].id.to_string(),
@@ -211,6 +269,9 @@ fn robot(cell: &Cell, i: usize, source: KinematicsError) -> MotionError {
 
 /// Plans `cell`: the approach, the coordinated phase, preflight, and (if the cell allows it)
 /// time scaling. Fails with the first preflight violation if the path cannot be executed.
+///
+/// Keeps every sample of every arm (for `armada plan`'s files); an agent or a launcher that
+/// only needs to know the path passes uses [`crate::preflight`], in bounded memory.
 pub fn plan(cell: &Cell) -> Result<Plan, MotionError> {
     plan_with(cell, None)
 }
@@ -218,286 +279,67 @@ pub fn plan(cell: &Cell) -> Result<Plan, MotionError> {
 /// Like [`plan`], stopping the coordinated phase after `limit` s if given (shortened test runs).
 pub fn plan_with(cell: &Cell, limit: Option<f64>) -> Result<Plan, MotionError> {
     let setup = Setup::new(cell)?;
-    let mut scale = 1.0;
-    for _round in 0..MAX_SCALE_ROUNDS {
-        let plan = sample(cell, &setup, scale, limit)?;
-        match check(cell, &plan)? {
-            None => return Ok(finish(cell, plan, scale, &setup)),
-            Some((ratio, violation)) => {
-                if !cell.time_scaling {
-                    return Err(violation);
-                }
-                tracing::info!(ratio, scale, "slowing the group to fit the joint limits");
-                scale *= ratio * SCALE_MARGIN;
-            }
-        }
-    }
-    // Still too fast after the rounds: report what remains.
-    let plan = sample(cell, &setup, scale, limit)?;
-    match check(cell, &plan)? {
-        None => Ok(finish(cell, plan, scale, &setup)),
-        Some((_, violation)) => Err(violation),
-    }
-}
-
-/// Samples every arm at every period at time scale `scale`.
-fn sample(cell: &Cell, setup: &Setup, scale: f64, limit: Option<f64>) -> Result<Plan, MotionError> {
-    let period = cell.period;
-    let n_approach = (setup.approach / period).round() as i64;
-    let mut end = setup.path.duration() * scale;
-    if let Some(l) = limit {
-        end = end.min(l.max(0.0));
-    }
-    let n_coord = (end / period - 1e-9).ceil().max(0.0) as i64;
-    let mut times = Vec::with_capacity((n_approach + n_coord + 1) as usize);
-    for k in -n_approach..=n_coord {
-        // Rounded to the nanosecond so that the CSV's t column reads as typed multiples.
-        times.push((k as f64 * period * 1e9).round() / 1e9);
-    }
-    let mut arms: Vec<ArmPlan> = cell
-        .arms
-        .iter()
-        .map(|a| ArmPlan {
-            id: a.id.to_string(),
-            tcp: Vec::with_capacity(times.len()),
-            joints: Vec::with_capacity(times.len()),
-            world: Vec::with_capacity(times.len()),
-            relative_error: Vec::new(),
-        })
-        .collect();
-    let mut progress = Vec::with_capacity(times.len());
-    let mut prev: Vec<Vec<f64>> = cell.arms.iter().map(|a| a.home.clone()).collect();
-    let mut world_cmd = vec![Isometry3::identity(); cell.arms.len()];
-
-    for &t in &times {
-        if t < -1e-12 {
-            // Approach: joint-space quintic for arms that need it, the others hold.
-            let tau = (t + setup.approach) / setup.approach;
-            let (s, _, _) = quintic(tau);
-            for (i, arm) in cell.arms.iter().enumerate() {
-                let q: Vec<f64> = if setup.approaching[i] {
-                    arm.home
-                        .iter()
-                        .zip(&setup.start_joints[i])
-                        .map(|(h, e)| h + (e - h) * s)
-                        .collect()
-                } else {
-                    arm.home.clone()
-                };
-                let tcp = arm.tcp(&q).map_err(|e| robot(cell, i, e))?;
-                push(&mut arms[i], arm, tcp, q.clone());
-                prev[i] = q;
-            }
-            progress.push(0.0);
-            continue;
-        }
-        let ms = setup.path.sample(t, scale);
-        progress.push(ms.progress);
-        for &i in &cell.order {
-            let arm = &cell.arms[i];
-            let constrained = match arm.role {
-                Role::Slave { leader, .. } => setup.constraint(i, &world_cmd[leader], ms.progress),
-                Role::Master { .. } => None,
-            };
-            let tcp = match constrained {
-                Some(w) => {
-                    world_cmd[i] = w;
-                    arm.base.inverse() * w
-                }
-                None => {
-                    world_cmd[i] = arm.base * ms.pose;
-                    ms.pose
-                }
-            };
-            let q = arm
-                .solver
-                .solve_near(&tip_target(arm, &tcp), &prev[i], None)
-                .map_err(|e| ik_failure(arm, t, e))?;
-            push(&mut arms[i], arm, tcp, q.clone());
-            prev[i] = q;
-        }
-    }
+    let mut keep = Keep::new(cell);
+    let pf = preflight::rounds(cell, &setup, limit, &mut keep)?;
     Ok(Plan {
-        times,
-        progress,
-        arms,
-        time_scale: scale,
-        approach: setup.approach,
-        summary: Vec::new(),
+        times: keep.times,
+        progress: keep.progress,
+        arms: keep.arms,
+        time_scale: pf.time_scale,
+        approach: pf.approach,
+        summary: pf.summary,
     })
 }
 
-fn push(plan: &mut ArmPlan, arm: &Arm, tcp: Isometry3<f64>, q: Vec<f64>) {
-    // The world pose from the joints actually commanded (FK of the solution).
-    let world = arm
-        .tcp(&q)
-        .map(|t| arm.base * t)
-        .unwrap_or_else(|_| arm.base * tcp);
-    plan.tcp.push(tcp);
-    plan.joints.push(q);
-    plan.world.push(world);
+/// Keeps every sample of a preflight round.
+struct Keep {
+    times: Vec<f64>,
+    progress: Vec<f64>,
+    arms: Vec<ArmPlan>,
 }
 
-/// Preflight: position limits, branch flips (hard failures), then velocity and acceleration.
-/// Returns `None` if everything fits, or the ratio by which the worst velocity/acceleration
-/// excess needs the group slowed, with the violation to report if it may not be.
-fn check(cell: &Cell, plan: &Plan) -> Result<Option<(f64, MotionError)>, MotionError> {
-    let dt = cell.period;
-    let mut worst: Option<(f64, MotionError)> = None;
-    for (arm, ap) in cell.arms.iter().zip(&plan.arms) {
-        let joints = arm.chain().joints();
-        for (k, q) in ap.joints.iter().enumerate() {
-            let t = plan.times[k];
-            for (j, (v, joint)) in q.iter().zip(joints).enumerate() {
-                if !joint.limits.contains(*v, 1e-9) {
-                    let limit = if *v < joint.limits.lower {
-                        joint.limits.lower
-                    } else {
-                        joint.limits.upper
-                    };
-                    return Err(MotionError::Limit {
-                        arm: arm.id.to_string(),
-                        time: t,
-                        joint: j + 1,
-                        kind: LimitKind::Position,
-                        value: *v,
-                        limit,
-                    });
-                }
-            }
-            if k == 0 {
-                continue;
-            }
-            let p = &ap.joints[k - 1];
-            for (j, joint) in joints.iter().enumerate() {
-                let step = (q[j] - p[j]).abs();
-                let vmax = joint.limits.velocity;
-                if step > FLIP_MIN.max(4.0 * vmax * dt) {
-                    return Err(MotionError::BranchFlip {
-                        arm: arm.id.to_string(),
-                        time: t,
-                        joint: j + 1,
-                        step,
-                    });
-                }
-                // Keep the worst excess, as the slow-down ratio it needs.
-                let mut consider = |ratio: f64, kind: LimitKind, value: f64, limit: f64| {
-                    if worst.as_ref().is_none_or(|w| ratio > w.0) {
-                        worst = Some((
-                            ratio,
-                            MotionError::Limit {
-                                arm: arm.id.to_string(),
-                                time: t,
-                                joint: j + 1,
-                                kind,
-                                value,
-                                limit,
-                            },
-                        ));
-                    }
-                };
-                let v = step / dt;
-                if v > vmax * (1.0 + 1e-9) {
-                    consider(v / vmax, LimitKind::Velocity, v, vmax);
-                }
-                if k + 1 < ap.joints.len() {
-                    let n = &ap.joints[k + 1];
-                    let a = (n[j] - 2.0 * q[j] + p[j]).abs() / (dt * dt);
-                    let amax = arm.acceleration[j];
-                    if a > amax * (1.0 + 1e-9) {
-                        consider((a / amax).sqrt(), LimitKind::Acceleration, a, amax);
-                    }
-                }
+impl Keep {
+    fn new(cell: &Cell) -> Keep {
+        Keep {
+            times: Vec::new(),
+            progress: Vec::new(),
+            arms: cell
+                .arms
+                .iter()
+                .map(|a| ArmPlan {
+                    id: a.id.to_string(),
+                    tcp: Vec::new(),
+                    joints: Vec::new(),
+                    world: Vec::new(),
+                    relative_error: Vec::new(),
+                })
+                .collect(),
+        }
+    }
+}
+
+impl preflight::Sink for Keep {
+    fn reset(&mut self) {
+        self.times.clear();
+        self.progress.clear();
+        for a in &mut self.arms {
+            a.tcp.clear();
+            a.joints.clear();
+            a.world.clear();
+            a.relative_error.clear();
+        }
+    }
+
+    fn take(&mut self, step: &preflight::Step, checks: &preflight::Checks<'_>) {
+        self.times.push(step.t);
+        self.progress.push(step.progress);
+        for ((a, s), rel) in self.arms.iter_mut().zip(&step.arms).zip(checks.relative()) {
+            a.tcp.push(s.tcp);
+            a.joints.push(s.joints.clone());
+            a.world.push(s.world);
+            if let Some(r) = rel {
+                a.relative_error.push(*r);
             }
         }
     }
-    Ok(worst)
-}
-
-/// Relative errors and the summary.
-fn finish(cell: &Cell, mut plan: Plan, scale: f64, setup: &Setup) -> Plan {
-    let dt = cell.period;
-    let first_coord = plan.times.iter().position(|t| *t >= -1e-12).unwrap_or(0);
-    // Relative errors of the realised slave poses against the constraint on the realised leader.
-    for (i, arm) in cell.arms.iter().enumerate() {
-        let Role::Slave { leader, .. } = arm.role else {
-            continue;
-        };
-        let errs: Vec<([f64; 3], [f64; 3])> = (first_coord..plan.times.len())
-            .filter_map(|k| {
-                let constraint =
-                    setup.constraint(i, &plan.arms[leader].world[k], plan.progress[k])?;
-                Some(relative_error(&constraint, &plan.arms[i].world[k]))
-            })
-            .collect();
-        plan.arms[i].relative_error = errs;
-    }
-    plan.summary = cell
-        .arms
-        .iter()
-        .zip(&plan.arms)
-        .map(|(arm, ap)| summarise(arm, ap, dt, scale))
-        .collect();
-    plan.time_scale = scale;
-    plan
-}
-
-fn summarise(arm: &Arm, ap: &ArmPlan, dt: f64, scale: f64) -> ArmSummary {
-    let joints = arm.chain().joints();
-    let mut s = ArmSummary {
-        id: arm.id.to_string(),
-        max_joint_speed: 0.0,
-        max_joint_speed_joint: 1,
-        max_joint_acceleration: 0.0,
-        max_joint_acceleration_joint: 1,
-        min_limit_margin: f64::INFINITY,
-        min_limit_margin_joint: 1,
-        min_manipulability: f64::INFINITY,
-        max_relative_position_error: 0.0,
-        max_relative_rotation_error: 0.0,
-        time_scale: scale,
-    };
-    let mut jac = nalgebra::Matrix6xX::zeros(arm.chain().dof());
-    for (k, q) in ap.joints.iter().enumerate() {
-        for (j, joint) in joints.iter().enumerate() {
-            let m = joint.limits.margin(q[j]);
-            if m < s.min_limit_margin {
-                s.min_limit_margin = m;
-                s.min_limit_margin_joint = j + 1;
-            }
-            if k > 0 {
-                let v = (q[j] - ap.joints[k - 1][j]).abs() / dt;
-                if v > s.max_joint_speed {
-                    s.max_joint_speed = v;
-                    s.max_joint_speed_joint = j + 1;
-                }
-                if k + 1 < ap.joints.len() {
-                    let a =
-                        (ap.joints[k + 1][j] - 2.0 * q[j] + ap.joints[k - 1][j]).abs() / (dt * dt);
-                    if a > s.max_joint_acceleration {
-                        s.max_joint_acceleration = a;
-                        s.max_joint_acceleration_joint = j + 1;
-                    }
-                }
-            }
-        }
-        if arm.chain().jacobian_into(q, &mut jac).is_ok() {
-            s.min_manipulability = s
-                .min_manipulability
-                .min(armada_kinematics::manipulability(&jac));
-        }
-    }
-    for (p, r) in &ap.relative_error {
-        let pn = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-        let rn = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        s.max_relative_position_error = s.max_relative_position_error.max(pn);
-        s.max_relative_rotation_error = s.max_relative_rotation_error.max(rn);
-    }
-    if !s.min_limit_margin.is_finite() {
-        s.min_limit_margin = 0.0;
-    }
-    if !s.min_manipulability.is_finite() {
-        s.min_manipulability = 0.0;
-    }
-    s
 }

@@ -702,9 +702,15 @@ fn every_shipped_cell_still_loads_with_a_driver() {
 }
 
 #[test]
-fn on_stall_defaults_to_ride_for_simulated_cells_and_hold_with_a_real_driver() {
+fn on_stall_defaults_to_rebase_for_simulated_cells_and_hold_with_a_real_driver() {
     use armada_motion::OnStall;
     let cell = load("stall-sim", &arm("a", TASK)).unwrap();
+    assert_eq!(cell.on_stall, OnStall::Rebase);
+    let cell = load(
+        "stall-ride",
+        &format!("on_stall = \"ride\"\n{}", arm("a", TASK)),
+    )
+    .unwrap();
     assert_eq!(cell.on_stall, OnStall::Ride);
     let cell = load(
         "stall-hold",
@@ -730,6 +736,18 @@ fn on_stall_defaults_to_ride_for_simulated_cells_and_hold_with_a_real_driver() {
         detail.contains("real driver") && detail.contains('a'),
         "{detail}"
     );
+    let (line, key, detail) = invalid(
+        "stall-rebase-egm",
+        &format!(
+            "on_stall = \"rebase\"\n{}",
+            arm(
+                "a",
+                &format!("{TASK}\ndriver = {{ kind = \"egm\", listen = \"0.0.0.0:6511\" }}")
+            )
+        ),
+    );
+    assert_eq!((line, key.as_str()), (Some(3), "on_stall"), "{detail}");
+    assert!(detail.contains("\"rebase\""), "{detail}");
     // An unknown choice is a syntax error naming the value.
     match load(
         "stall-rebase",

@@ -1,6 +1,7 @@
 //! Each preflight failure class, and group time scaling.
 
-use armada_motion::{Cell, LimitKind, MotionError, plan};
+use armada_motion::plan::Setup;
+use armada_motion::{Cell, LimitKind, MotionError, plan, preflight};
 
 use crate::common::*;
 
@@ -174,5 +175,80 @@ fn branch_flip_is_a_hard_failure() {
             assert!(step > 3.0, "step {step}");
         }
         other => panic!("{other:?}"),
+    }
+}
+
+/// The streaming preflight and the kept plan agree: same time scale, approach, end, sample
+/// count and summary, to the bit; a failing cell fails alike.
+#[test]
+fn streaming_preflight_is_the_kept_plan_without_its_samples() {
+    let mut cells: Vec<Cell> = std::fs::read_dir(cells_dir())
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| Cell::load(p).unwrap())
+        .collect();
+    cells.push(single("scaled-stream", "time_scaling = true", FAST));
+    assert!(cells.len() >= 5);
+    for cell in &cells {
+        let p = plan(&cell).unwrap();
+        let s = preflight(cell, None).unwrap();
+        assert_eq!(s.time_scale, p.time_scale, "{}", cell.name);
+        assert_eq!(s.approach, p.approach, "{}", cell.name);
+        assert_eq!(s.end, *p.times.last().unwrap(), "{}", cell.name);
+        assert_eq!(s.samples, p.times.len(), "{}", cell.name);
+        assert_eq!(s.summary, p.summary, "{}", cell.name);
+    }
+    let fast = single("fast-stream", "time_scaling = false", FAST);
+    assert_eq!(
+        preflight(&fast, None).unwrap_err().to_string(),
+        plan(&fast).unwrap_err().to_string()
+    );
+    let short = preflight(&cells[0], Some(0.5)).unwrap();
+    assert!(short.end <= 0.5 + cells[0].period, "{}", short.end);
+}
+
+/// `Setup::joints_at` computes what the kept plan holds at its samples (approach included),
+/// so an agent needs none of them kept.
+#[test]
+fn joints_at_any_phase_are_the_plans_joints() {
+    for name in ["paper-carry", "paper-circle", "four-arm-carry", "chain"] {
+        let cell = Cell::load(cells_dir().join(format!("{name}.toml"))).unwrap();
+        let p = plan(&cell).unwrap();
+        let setup = Setup::new(&cell).unwrap();
+        let end = *p.times.last().unwrap();
+        for (i, ap) in p.arms.iter().enumerate() {
+            for k in (1..p.times.len()).step_by(97) {
+                let q = setup
+                    .joints_at(&cell, i, p.times[k], end, p.time_scale, &ap.joints[k - 1])
+                    .unwrap();
+                for (a, b) in q.iter().zip(&ap.joints[k]) {
+                    assert!(
+                        (a - b).abs() < 1e-9,
+                        "{name}/{} t {}: {a} {b}",
+                        ap.id,
+                        p.times[k]
+                    );
+                }
+            }
+            // Past either end: clamped to the first and last samples.
+            let first = setup
+                .joints_at(&cell, i, -1e3, end, p.time_scale, &ap.joints[0])
+                .unwrap();
+            assert_eq!(first, ap.joints[0], "{name}/{}", ap.id);
+            let last = setup
+                .joints_at(
+                    &cell,
+                    i,
+                    end + 5.0,
+                    end,
+                    p.time_scale,
+                    ap.joints.last().unwrap(),
+                )
+                .unwrap();
+            for (a, b) in last.iter().zip(ap.joints.last().unwrap()) {
+                assert!((a - b).abs() < 1e-9, "{name}/{}: end {a} {b}", ap.id);
+            }
+        }
     }
 }

@@ -196,7 +196,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
     .with_context(|| format!("writing {}", cell_path.display()))?;
     let cell = Cell::load(&cell_path)?;
     // The same preflight every agent runs: fail here, before any process starts.
-    let plan = armada_motion::plan_with(&cell, Some(a.seconds))?;
+    let plan = armada_motion::preflight(&cell, Some(a.seconds))?;
 
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
     let endpoint = free_loopback_endpoint()?;
@@ -349,7 +349,7 @@ fn worst(a: Option<Summary>, b: Option<Summary>) -> Option<Summary> {
 fn analyse(
     a: &LatencyArgs,
     cell: &Cell,
-    plan: &armada_motion::Plan,
+    plan: &armada_motion::Preflight,
     out: &Path,
     agents: &[Agent],
     reports: &HashMap<String, RunReport>,

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use armada_agent::{Inbox, Monitor, SessionSecurity, ZenohOptions};
-use armada_motion::{Cell, plan_with};
+use armada_motion::Cell;
 use armada_protocol::{ArmState, Command};
 use armada_supervisor::{Options, Supervisor, SupervisorError};
 
@@ -84,8 +84,9 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         .map_err(|e| input(format!("{}: {e}", args.cell.display())))?;
     let cell = Cell::load(&cell_path)?;
     // Nothing starts unless the whole group's path passes preflight here first.
-    let plan = plan_with(&cell, args.until).with_context(|| cell_path.display().to_string())?;
-    let duration = plan.times.last().copied().unwrap_or(0.0) + plan.approach;
+    let plan = armada_motion::preflight(&cell, args.until)
+        .with_context(|| cell_path.display().to_string())?;
+    let duration = plan.end + plan.approach;
 
     // Which arms run here, and how this launcher is reached.
     let (arms, mut options, agent_listen): (Vec<String>, ZenohOptions, Option<String>) =

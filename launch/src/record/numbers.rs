@@ -255,7 +255,7 @@ impl Stats {
     /// Statistics for a run of `cell`.
     pub fn new(cell: &Cell) -> anyhow::Result<Stats> {
         let setup = Setup::new(cell)?;
-        let scale = armada_motion::plan(cell).map_or(1.0, |p| p.time_scale);
+        let scale = armada_motion::preflight(cell, None).map_or(1.0, |p| p.time_scale);
         let n = cell.arms.len();
         let mut pairs = Vec::new();
         let mut errors = Vec::new();

@@ -60,7 +60,7 @@ impl Master {
 
     /// The start is known: the schedule begins at the approach's first phase.
     pub fn on_start(&mut self, ctx: &Ctx) {
-        self.schedule = Some(Schedule::new(0.0, -ctx.plan.approach, BRAKE_TIME));
+        self.schedule = Some(Schedule::new(0.0, -ctx.approach(), BRAKE_TIME));
     }
 
     /// A calibration of arm `i` arrived.
@@ -109,6 +109,33 @@ impl Master {
         }
     }
 
+    /// This agent's loop was stalled (`on_stall = "rebase"`): its tick for execution time `w`
+    /// runs `late_ns` late, so the execution times from `w` to now were not published ahead.
+    /// The periods up to the last one published stay as published (every follower may have
+    /// commanded them); the group's time law pauses from there until the period before the
+    /// current one, so every arm goes on from the last published phase together. The periods
+    /// in the pause, computed now as the loop catches up, stand at that phase.
+    pub fn rebase(&mut self, ctx: &mut Ctx, w: u64, late_ns: u64) {
+        let (Some(sched), Some(start), Some(published)) =
+            (self.schedule.as_mut(), ctx.start_at, self.published_until)
+        else {
+            return;
+        };
+        // The execution time of the current period, on the group's grid.
+        let now = w + late_ns.div_ceil(ctx.period_ns) * ctx.period_ns;
+        let resume = ctx.changeable_from(now);
+        if resume <= published + ctx.period_ns {
+            return;
+        }
+        let from = seconds_between(start, published);
+        let until = seconds_between(start, resume - ctx.period_ns);
+        sched.pause(from, until);
+        tracing::warn!(
+            paused_ms = (until - from) * 1e3,
+            "group time law rebased over the stall"
+        );
+    }
+
     /// A resume: refused while an arm is gone or faulted; otherwise the time law ramps back
     /// to the group's speed.
     pub fn resume(&mut self, ctx: &mut Ctx) -> bool {
@@ -128,7 +155,7 @@ impl Master {
         if t < 0.0 {
             return (*ctx.setup.path.start(), [0.0; 6]);
         }
-        let s = ctx.setup.path.sample(t, ctx.plan.time_scale);
+        let s = ctx.setup.path.sample(t, ctx.time_scale());
         (s.pose, s.twist)
     }
 
