@@ -398,6 +398,18 @@ pub struct RecordBenchArgs {
     pub out: Option<PathBuf>,
 }
 
+/// How a bench links its agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Topology {
+    /// Zenoh's default: every pair of agents linked (gossip).
+    Mesh,
+    /// Each slave linked to the master only (gossip off).
+    Star,
+    /// Every agent linked to one router (gossip off).
+    Router,
+}
+
 /// `armada bench latency`.
 #[derive(Debug, Args)]
 pub struct LatencyArgs {
@@ -427,6 +439,11 @@ pub struct LatencyArgs {
     /// A Zenoh JSON5 configuration every agent of the bench uses (e.g. transport tuning).
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    /// How the agents are linked: `mesh` (every agent connects to the master and Zenoh's
+    /// gossip links every pair), `star` (the same links, gossip off: each slave only to the
+    /// master), `router` (every agent to a Zenoh router the bench runs, gossip off).
+    #[arg(long, value_enum, default_value_t = Topology::Mesh)]
+    pub topology: Topology,
     /// Directory for the generated cell, timing records and bench.json (default:
     /// runs/bench-latency-<N>x<HZ>hz).
     #[arg(long, value_name = "DIR")]

@@ -45,6 +45,8 @@ pub struct ZenohOptions {
     /// TLS and access control, for a cell whose security is on (applied on top of everything
     /// else; every endpoint given must then be `quic/`, see [`SECURE_SCHEME`]).
     pub security: Option<SessionSecurity>,
+    /// Run as a Zenoh router (routing for the peers linked to it) instead of a peer.
+    pub router: bool,
 }
 
 fn endpoints_json(list: &[String], option: &'static str) -> Result<String, AgentError> {
@@ -87,7 +89,8 @@ impl ZenohOptions {
                 c
             }
         };
-        set(&mut config, "mode", "\"peer\"", "--config")?;
+        let mode = if self.router { "\"router\"" } else { "\"peer\"" };
+        set(&mut config, "mode", mode, "--config")?;
         let listen = if self.listen.is_empty() && self.config.is_none() {
             let scheme = if self.security.is_some() {
                 SECURE_SCHEME

@@ -16,6 +16,7 @@ pub fn zenoh_options(z: &ZenohArgs) -> ZenohOptions {
         connect: z.connect.clone(),
         config: z.config.clone(),
         security: None,
+        router: false,
     }
 }
 

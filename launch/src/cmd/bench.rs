@@ -33,7 +33,7 @@ use armada_motion::{Cell, Role};
 use armada_supervisor::{Options, Supervisor, SupervisorError};
 use nalgebra::Isometry3;
 
-use crate::cli::{BenchArgs, BenchCommand, LatencyArgs};
+use crate::cli::{BenchArgs, BenchCommand, LatencyArgs, Topology};
 use crate::exit::input;
 
 /// The robot every bench arm uses (shipped in the binary, written next to the cell).
@@ -200,6 +200,29 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
 
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
     let endpoint = free_loopback_endpoint()?;
+    // The agents' links (see `Topology`): without gossip each agent keeps only the links it
+    // opens; with a router, the bench's own router session is the meeting point.
+    let gossip_off = match a.topology {
+        Topology::Mesh => None,
+        Topology::Star | Topology::Router => {
+            if a.zenoh_config.is_some() {
+                return Err(input(
+                    "--zenoh-config goes with --topology mesh (the others write their own)",
+                ));
+            }
+            let path = out.join("agents.json5");
+            std::fs::write(
+                &path,
+                "{ scouting: { multicast: { enabled: false }, gossip: { enabled: false } } }\n",
+            )
+            .with_context(|| format!("writing {}", path.display()))?;
+            Some(path)
+        }
+    };
+    let _router = match a.topology {
+        Topology::Router => Some(router_session(&endpoint)?),
+        _ => None,
+    };
     let mut group = Supervisor::new();
     let mut agents: Vec<Agent> = Vec::new();
     if let Some(p) = a.rt_priority
@@ -224,7 +247,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
             .args(["--linger", "1", "--start-timeout", "60"])
             .arg("--timing")
             .arg(out.join(format!("{}.timing.csv", arm.id)));
-        if i == 0 {
+        if i == 0 && a.topology != Topology::Router {
             cmd.args(["--listen", &endpoint]);
         } else {
             cmd.args(["--connect", &endpoint]);
@@ -232,7 +255,7 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
         if a.follow_latest {
             cmd.arg("--follow-latest");
         }
-        if let Some(z) = &a.zenoh_config {
+        if let Some(z) = a.zenoh_config.as_ref().or(gossip_off.as_ref()) {
             cmd.arg("--zenoh-config").arg(z);
         }
         group
@@ -344,6 +367,18 @@ fn worst(a: Option<Summary>, b: Option<Summary>) -> Option<Summary> {
         (x, None) => x,
         (None, y) => y,
     }
+}
+
+/// A Zenoh router listening on `endpoint` (the bench's meeting point with `--topology
+/// router`), open until dropped.
+fn router_session(endpoint: &str) -> anyhow::Result<zenoh::Session> {
+    let options = armada_agent::ZenohOptions {
+        router: true,
+        ..armada_agent::ZenohOptions::listening(endpoint)
+    };
+    options
+        .open()
+        .with_context(|| format!("opening the bench's router on {endpoint}"))
 }
 
 fn analyse(

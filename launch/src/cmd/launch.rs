@@ -117,6 +117,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                     connect: m.connect.clone(),
                     config: args.zenoh.config.clone(),
                     security: None,
+                    router: false,
                 };
                 (arms, opts, m.agents.clone())
             }
