@@ -6,7 +6,7 @@
 //! | 1 | any other failure |
 //! | 2 | invalid input: a command-line value, a file that cannot be read or written, or a file's contents (clap also uses 2) |
 //! | 3 | `armada ik`: the pose is unreachable |
-//! | 4 | `armada plan`: the cell is valid but fails preflight (reach, limits, branch flip) |
+//! | 4 | `armada plan`: the cell is valid but fails preflight (reach, limits, branch flip, a relative path longer than the task) |
 //! | 5 | `armada agent`: the arm or its group faulted (the report on stdout says why) |
 //! | 6 | `armada launch`: an arm failed (the message names it and why); the others held first |
 //! | 7 | `armada command`, `armada disturb`: an addressed arm was not in reach or did not show that it acted within `--timeout` (the message names it) |
@@ -112,7 +112,8 @@ fn motion_code(m: &MotionError) -> u8 {
     match m {
         MotionError::Unreachable { .. }
         | MotionError::Limit { .. }
-        | MotionError::BranchFlip { .. } => PREFLIGHT,
+        | MotionError::BranchFlip { .. }
+        | MotionError::PathTooLong { .. } => PREFLIGHT,
         _ => INVALID_INPUT,
     }
 }

@@ -71,7 +71,7 @@ fn maxima_from_csvs(cell: &Cell, dir: &Path) -> Vec<(String, [f64; 3])> {
     let scale = armada_motion::plan(cell).unwrap().time_scale;
     let mut out = Vec::new();
     for (i, arm) in cell.arms.iter().enumerate() {
-        let (Role::Slave { leader, .. }, Some(rel)) = (&arm.role, setup.relative[i]) else {
+        let (Role::Slave { leader, .. }, Some(rel)) = (&arm.role, &setup.relative[i]) else {
             continue;
         };
         let l = &cell.arms[*leader];
@@ -115,8 +115,8 @@ fn maxima_from_csvs(cell: &Cell, dir: &Path) -> Vec<(String, [f64; 3])> {
                 (wall - ta) as f64 / (tb - ta) as f64
             };
             let lpose = a.lerp_slerp(b, f);
-            let u = setup.path.sample(t, scale).progress;
-            let constraint = l.base * lpose * rel.at(u);
+            let (pt, u) = setup.clock(t, scale);
+            let constraint = l.base * lpose * rel.at(pt, u);
             let (p, _) = relative_error(&constraint, &(arm.base * pose));
             for c in 0..3 {
                 max[c] = max[c].max((p[c] * 1e3).abs());
@@ -130,7 +130,13 @@ fn maxima_from_csvs(cell: &Cell, dir: &Path) -> Vec<(String, [f64; 3])> {
 #[test]
 fn every_example_cell_launches_and_reports() {
     let _serial = serial();
-    for name in ["paper-carry", "paper-circle", "four-arm-carry", "chain"] {
+    for name in [
+        "paper-carry",
+        "paper-circle",
+        "four-arm-carry",
+        "chain",
+        "seam",
+    ] {
         let cell_path = format!("launch/cells/{name}.toml");
         let cell = Cell::load(workspace_root().join(&cell_path)).unwrap();
         let dir = out_dir(name);

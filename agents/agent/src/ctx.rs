@@ -208,15 +208,6 @@ impl Ctx {
             .collect()
     }
 
-    /// The master path's progress u ∈ [0, 1] at phase `t`.
-    pub fn progress(&self, t: f64) -> f64 {
-        if t < 0.0 {
-            0.0
-        } else {
-            self.setup.path.sample(t, self.plan.time_scale).progress
-        }
-    }
-
     /// The phase reported in stamps: before the group starts moving, one period before the
     /// first phase of the run (so no pre-start sample is mistaken for a coordinated one).
     pub fn published_phase(&self) -> f64 {

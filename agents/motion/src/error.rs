@@ -134,6 +134,29 @@ pub enum MotionError {
         /// The size of the jump.
         step: f64,
     },
+    /// Preflight: a slave's relative path takes longer than the master's task, and its coupling
+    /// does not say `wait = true`.
+    #[error(
+        "preflight: arm `{arm}`'s relative path takes {path:.3} s, longer than the master's task of {task:.3} s; shorten it, or set `wait = true` in its coupling to have the master hold its last pose until the path ends"
+    )]
+    PathTooLong {
+        /// The slave.
+        arm: String,
+        /// Duration of its relative path, s (time scale 1).
+        path: f64,
+        /// Duration of the master's task, s (time scale 1).
+        task: f64,
+    },
+    /// A line of a recorded relative path (`coupling = { kind = "csv" }`) is malformed.
+    #[error("{}:{line}: {detail}", .path.display())]
+    PathFile {
+        /// The CSV file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong with it (naming the column).
+        detail: String,
+    },
     /// Calibration needs at least three points that are not on one line.
     #[error("calibration needs at least {needed} non-collinear points, got {got}")]
     TooFewPoints {

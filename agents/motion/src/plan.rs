@@ -6,7 +6,7 @@ use nalgebra::Isometry3;
 
 use crate::MotionError;
 use crate::cell::{Arm, Cell, Role};
-use crate::coupling::Relative;
+use crate::coupling::{Relative, path_time};
 use crate::error::LimitKind;
 use crate::pose::{pose_distance, relative_error};
 use crate::trajectory::{MasterPath, quintic};
@@ -128,7 +128,17 @@ impl Setup {
             } = &cell.arms[i].role
             {
                 let rel = Relative::capture(coupling, &world0[*leader], &home_world[i]);
-                world0[i] = world0[*leader] * rel.at(0.0);
+                world0[i] = world0[*leader] * rel.at(0.0, 0.0);
+                if let Some(d) = rel.duration()
+                    && d > path.duration() + 1e-9
+                    && !coupling.waits()
+                {
+                    return Err(MotionError::PathTooLong {
+                        arm: cell.arms[i].id.to_string(),
+                        path: d,
+                        task: path.duration(),
+                    });
+                }
                 relative[i] = Some(rel);
             }
         }
@@ -244,7 +254,8 @@ pub fn plan_with(cell: &Cell, limit: Option<f64>) -> Result<Plan, MotionError> {
 fn sample(cell: &Cell, setup: &Setup, scale: f64, limit: Option<f64>) -> Result<Plan, MotionError> {
     let period = cell.period;
     let n_approach = (setup.approach / period).round() as i64;
-    let mut end = setup.path.duration() * scale;
+    // The later of the master's task and a relative path it waits for.
+    let mut end = setup.duration() * scale;
     if let Some(l) = limit {
         end = end.min(l.max(0.0));
     }
@@ -296,7 +307,9 @@ fn sample(cell: &Cell, setup: &Setup, scale: f64, limit: Option<f64>) -> Result<
         for &i in &cell.order {
             let arm = &cell.arms[i];
             let constrained = match arm.role {
-                Role::Slave { leader, .. } => setup.constraint(i, &world_cmd[leader], ms.progress),
+                Role::Slave { leader, .. } => {
+                    setup.constraint(i, &world_cmd[leader], path_time(t, scale), ms.progress)
+                }
                 Role::Master { .. } => None,
             };
             let tcp = match constrained {
@@ -425,8 +438,9 @@ fn finish(cell: &Cell, mut plan: Plan, scale: f64, setup: &Setup) -> Plan {
         };
         let errs: Vec<([f64; 3], [f64; 3])> = (first_coord..plan.times.len())
             .filter_map(|k| {
+                let t = path_time(plan.times[k], scale);
                 let constraint =
-                    setup.constraint(i, &plan.arms[leader].world[k], plan.progress[k])?;
+                    setup.constraint(i, &plan.arms[leader].world[k], t, plan.progress[k])?;
                 Some(relative_error(&constraint, &plan.arms[i].world[k]))
             })
             .collect();

@@ -61,12 +61,12 @@ fn world_constraint_reproduces_the_reference_carry() {
     let masters = c["master"].as_array().unwrap();
     for (i, m) in masters.iter().enumerate() {
         let u = i as f64 / (masters.len() - 1) as f64;
-        let got = setup.constraint(1, &iso(m), u).unwrap();
+        let got = setup.constraint(1, &iso(m), 0.0, u).unwrap();
         assert_close(&got, &iso(&c["slave"][i]), 1e-12, "carry sample");
     }
     // The master has no constraint, nor has an arm the setup does not know.
-    assert!(setup.constraint(0, &iso(&masters[0]), 0.0).is_none());
-    assert!(setup.constraint(2, &iso(&masters[0]), 0.0).is_none());
+    assert!(setup.constraint(0, &iso(&masters[0]), 0.0, 0.0).is_none());
+    assert!(setup.constraint(2, &iso(&masters[0]), 0.0, 0.0).is_none());
 }
 
 #[test]
@@ -81,7 +81,7 @@ fn world_constraint_keeps_the_grasp_while_the_master_rotates() {
         &k,
     ));
     let t2r = iso(&c["master"][1]);
-    let got = setup.constraint(1, &t2r, 1.0).unwrap();
+    let got = setup.constraint(1, &t2r, 0.0, 1.0).unwrap();
     assert_close(&got, &iso(&c["slave_correct"]), 1e-12, "rotating master");
     // Not what the paper's eq. 2.12 gives (0.207 m off the grasp).
     let eq_2_12 = iso(&c["slave_eq_2_12"]);
@@ -98,7 +98,7 @@ fn world_constraint_keeps_the_grasp_while_the_master_rotates() {
             UnitQuaternion::from_axis_angle(&axis, angle),
         ) * t1.rotation;
         let w = setup
-            .constraint(1, &master, f64::from(step) / 36.0)
+            .constraint(1, &master, 0.0, f64::from(step) / 36.0)
             .unwrap();
         assert_close(&(master.inverse() * w), &x, 1e-12, "relative pose kept");
     }
@@ -128,26 +128,28 @@ fn base_frame_constraint_reproduces_the_reference_circle() {
         let reference = iso(&s["slave_in_slave_base"]);
         // The reference's own relative pose at this sample: the full pose, in the slave's base.
         let fixed = setup_with(Relative::Fixed(iso(&s["relative"])));
-        let got = fixed.constraint_in_base(&cell, 1, &master, u).unwrap();
+        let got = fixed.constraint_in_base(&cell, 1, &master, 0.0, u).unwrap();
         assert_close(&got, &reference, 1e-12, "circle sample");
         // The base-frame form is the world form seen from the slave's base.
         let world = fixed
-            .constraint(1, &(cell.arms[0].base * master), u)
+            .constraint(1, &(cell.arms[0].base * master), 0.0, u)
             .unwrap();
         assert_close(&(cell.arms[1].base * got), &world, 1e-12, "frames agree");
         // The circle law's TCP position.
-        let on_circle = circle.constraint_in_base(&cell, 1, &master, u).unwrap();
+        let on_circle = circle
+            .constraint_in_base(&cell, 1, &master, 0.0, u)
+            .unwrap();
         let d = (on_circle.translation.vector - reference.translation.vector).norm();
         assert!(d < 1e-12, "circle law at u = {u}: {d} m");
     }
     assert!(
         circle
-            .constraint_in_base(&cell, 0, &Isometry3::identity(), 0.0)
+            .constraint_in_base(&cell, 0, &Isometry3::identity(), 0.0, 0.0)
             .is_none()
     );
     assert!(
         circle
-            .constraint_in_base(&cell, 7, &Isometry3::identity(), 0.0)
+            .constraint_in_base(&cell, 7, &Isometry3::identity(), 0.0, 0.0)
             .is_none()
     );
 }
@@ -168,7 +170,7 @@ fn the_planner_commands_exactly_the_constraint_under_a_turning_master() {
                 continue;
             }
             let want = setup
-                .constraint_in_base(&cell, i, &plan.arms[leader].tcp[k], plan.progress[k])
+                .constraint_in_base(&cell, i, &plan.arms[leader].tcp[k], *t, plan.progress[k])
                 .unwrap();
             assert_close(&plan.arms[i].tcp[k], &want, 1e-12, "planned slave pose");
             checked += 1;

@@ -34,7 +34,7 @@ proptest! {
     fn rigid_relative_pose_is_kept_under_any_master_motion(
         t0 in pose(), s0 in pose(), t in pose()
     ) {
-        let x = Relative::capture(&armada_motion::coupling::Coupling::Rigid { offset: None }, &t0, &s0).at(0.3);
+        let x = Relative::capture(&armada_motion::coupling::Coupling::Rigid { offset: None }, &t0, &s0).at(0.0, 0.3);
         let s = slave_world(&t, &x);
         assert_close(&(t.inverse() * s), &(t0.inverse() * s0), 1e-9, "relative pose");
     }

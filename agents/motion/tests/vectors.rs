@@ -26,7 +26,7 @@ fn carry_keeps_the_captured_grasp() {
         &k,
     );
     for (i, m) in c["master"].as_array().unwrap().iter().enumerate() {
-        let got = slave_world(&iso(m), &rel.at(0.0));
+        let got = slave_world(&iso(m), &rel.at(0.0, 0.0));
         assert_close(&got, &iso(&c["slave"][i]), 1e-12, "carry sample");
     }
 }
@@ -97,7 +97,7 @@ fn circle_law_places_the_paper_relative_path() {
     };
     for s in c["samples"].as_array().unwrap() {
         let k = s["k"].as_f64().unwrap();
-        let x = rel.at(k / 200.0);
+        let x = rel.at(0.0, k / 200.0);
         let reference = iso(&s["relative"]);
         let d = (x.translation.vector - reference.translation.vector).norm();
         assert!(d < 1e-12, "sample {k}: {d}");

@@ -400,7 +400,8 @@ fn analyse(
         let leader_base = cell.arms[*leader].base;
         let constraint = |t: f64| -> Option<Isometry3<f64>> {
             let s = setup.path.sample(t, plan.time_scale);
-            setup.constraint(i, &(leader_base * s.pose), s.progress)
+            let path_t = armada_motion::coupling::path_time(t, plan.time_scale);
+            setup.constraint(i, &(leader_base * s.pose), path_t, s.progress)
         };
         for (period, stamp, phase) in &records.used {
             if *phase < 0.0 {

@@ -192,8 +192,8 @@ fn constraint(
     leader: &Isometry3<f64>,
     phase: f64,
 ) -> Option<Isometry3<f64>> {
-    let u = setup.path.sample(phase, scale).progress;
-    setup.constraint(slave, leader, u)
+    let (t, u) = setup.clock(phase, scale);
+    setup.constraint(slave, leader, t, u)
 }
 
 /// One slave's pairing of its samples with its leader's, and its statistics.
@@ -260,7 +260,7 @@ impl Stats {
         let mut pairs = Vec::new();
         let mut errors = Vec::new();
         for (i, arm) in cell.arms.iter().enumerate() {
-            if let (Role::Slave { leader, .. }, Some(_)) = (&arm.role, setup.relative[i]) {
+            if let (Role::Slave { leader, .. }, Some(_)) = (&arm.role, &setup.relative[i]) {
                 pairs.push(Pair {
                     slave: i,
                     leader: *leader,
@@ -535,8 +535,8 @@ mod tests {
             stats.record(&cell, &measured("r2", lw, seconds(lw), &leader_at(lw)));
             let sw = t0 + 5 * MS * k;
             let world = leader.base * leader_at(sw);
-            let u = setup.path.sample(seconds(sw), scale).progress;
-            let target = setup.constraint(1, &world, u).unwrap();
+            let (t, u) = setup.clock(seconds(sw), scale);
+            let target = setup.constraint(1, &world, t, u).unwrap();
             stats.record(
                 &cell,
                 &measured("r1", sw, seconds(sw), &(slave.base.inverse() * target)),

@@ -229,11 +229,12 @@ impl Follower {
         }
     }
 
-    /// The slave's TCP target in its own base from a leader TCP pose (leader base) at phase t:
-    /// the coupling constraint ([`Setup::constraint_in_base`](armada_motion::plan::Setup)).
+    /// The slave's TCP target in its own base from a leader TCP pose (leader base) at phase t
+    /// (a relative path runs on the phase, so it slows with the group): the coupling constraint ([`Setup::constraint_in_base`](armada_motion::plan::Setup)).
     fn derive(&self, ctx: &Ctx, leader_tcp: &Isometry3<f64>, t: f64) -> Option<Isometry3<f64>> {
+        let (path_t, u) = ctx.setup.clock(t, ctx.plan.time_scale);
         ctx.setup
-            .constraint_in_base(&ctx.cell, ctx.me, leader_tcp, ctx.progress(t))
+            .constraint_in_base(&ctx.cell, ctx.me, leader_tcp, path_t, u)
     }
 
     /// The leader's measured pose extrapolated with its velocity to wall time `w`, and its age.

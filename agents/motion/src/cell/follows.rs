@@ -1,13 +1,20 @@
 //! How slaves hang off their leaders: the `coupling` table and the `follows` order.
 
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
 use armada_protocol::ArmId;
 use serde::Deserialize;
 use toml::Spanned;
 
 use super::{Arm, Resolver, Role};
 use crate::MotionError;
-use crate::coupling::Coupling;
+use crate::coupling::{Coupling, PathSpec, RecordedPath, WaypointPath};
 use crate::pose::PoseSpec;
+
+/// Default ramp acceleration of a waypoint path: this many times its speed, per second (full
+/// speed reached in 0.2 s).
+pub const DEFAULT_PATH_ACCEL_PER_SPEED: f64 = 5.0;
 
 #[derive(Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
@@ -19,6 +26,21 @@ pub(super) enum CouplingFile {
         center: PoseSpec,
         radius: f64,
         turns: f64,
+    },
+    Path {
+        points: Vec<PoseSpec>,
+        speed: f64,
+        angular_speed: Option<f64>,
+        accel: Option<f64>,
+        #[serde(default)]
+        blend: f64,
+        #[serde(default)]
+        wait: bool,
+    },
+    Csv {
+        file: String,
+        #[serde(default)]
+        wait: bool,
     },
 }
 
@@ -60,6 +82,53 @@ impl Resolver<'_> {
                     center: self.pose(center, at, &format!("{key}.center"))?,
                     radius: *radius,
                     turns: *turns,
+                }
+            }
+            CouplingFile::Path {
+                points,
+                speed,
+                angular_speed,
+                accel,
+                blend,
+                wait,
+            } => {
+                let points = points
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| self.pose(p, at, &format!("{key}.points[{k}]")))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let spec = PathSpec {
+                    points,
+                    speed: *speed,
+                    angular_speed: *angular_speed,
+                    accel: accel.unwrap_or(speed * DEFAULT_PATH_ACCEL_PER_SPEED),
+                    blend: *blend,
+                };
+                let path = WaypointPath::new(spec)
+                    .map_err(|p| self.err(Some(at), format!("{key}.{}", p.field), p.detail))?;
+                Coupling::Path {
+                    path: Arc::new(path),
+                    wait: *wait,
+                }
+            }
+            CouplingFile::Csv { file, wait } => {
+                let dir = self.path.parent().unwrap_or(Path::new("."));
+                let csv = if Path::new(file).is_absolute() {
+                    PathBuf::from(file)
+                } else {
+                    dir.join(file)
+                };
+                let path = RecordedPath::load(&csv).map_err(|e| match e {
+                    MotionError::Io { source, .. } => self.err(
+                        Some(at),
+                        format!("{key}.file"),
+                        format!("cannot read {}: {source}", csv.display()),
+                    ),
+                    other => other,
+                })?;
+                Coupling::Recorded {
+                    path: Arc::new(path),
+                    wait: *wait,
                 }
             }
         })
