@@ -9,7 +9,9 @@
 //!   draws one chart, [`stack_svg`] stacks several in one document (one panel per arm).
 //! - [`joint_charts`] and [`error_charts`]: the charts of one arm's joints and of one slave's
 //!   relative-pose error, shared by `armada plan` and the run reports of `armada launch`.
-//! - [`write_figures`]: every figure of a [`Plan`](armada_motion::Plan) into a directory.
+//! - [`write_figures`]: every figure of a [`Plan`](armada_motion::Plan) into a directory;
+//!   [`write_relative_paths`] adds the relative paths of superposition slaves in their
+//!   leaders' TCP frames ([`relative_path_charts`]).
 //!
 //! ```no_run
 //! use armada_figures::{Chart, stack_svg};
@@ -54,4 +56,6 @@ mod tests;
 
 pub use chart::{Chart, Series, stack_svg};
 pub use error::FiguresError;
-pub use plots::{error_charts, joint_charts, write_figures};
+pub use plots::{
+    error_charts, joint_charts, relative_path_charts, write_figures, write_relative_paths,
+};

@@ -3,7 +3,9 @@
 
 use std::path::Path;
 
-use armada_motion::Plan;
+use armada_motion::coupling::Coupling;
+use armada_motion::{Cell, Plan, Role};
+use nalgebra::Isometry3;
 
 use crate::FiguresError;
 use crate::chart::{Chart, stack_svg};
@@ -135,4 +137,68 @@ pub fn write_figures(plan: &Plan, dir: &Path) -> Result<(), FiguresError> {
         )?;
     }
     Ok(())
+}
+
+/// The relative path of slave `slave` in the TCP frame of its leader `leader`, seen along the
+/// frame's z axis (x–y) and along its y axis (x–z), in mm.
+pub fn relative_path_charts(slave: &str, leader: &str, poses: &[Isometry3<f64>]) -> (Chart, Chart) {
+    let view = |a: usize, b: usize| -> Vec<(f64, f64)> {
+        poses
+            .iter()
+            .map(|p| (p.translation.vector[a] * 1e3, p.translation.vector[b] * 1e3))
+            .collect()
+    };
+    let xy = Chart::new(
+        format!("{slave} in {leader}'s TCP frame (x–y)"),
+        "x (mm)",
+        "y (mm)",
+    )
+    .equal_aspect(true)
+    .with_series(slave, view(0, 1));
+    let xz = Chart::new(
+        format!("{slave} in {leader}'s TCP frame (x–z)"),
+        "x (mm)",
+        "z (mm)",
+    )
+    .equal_aspect(true)
+    .with_series(slave, view(0, 2));
+    (xy, xz)
+}
+
+/// Writes `DIR/relative-paths.svg`: the commanded relative path (t ≥ 0) of every slave with
+/// a superposition coupling, in its leader's TCP frame ([`relative_path_charts`]). Writes
+/// nothing when the cell has no such slave; `DIR` is created if missing.
+pub fn write_relative_paths(cell: &Cell, plan: &Plan, dir: &Path) -> Result<(), FiguresError> {
+    let first = plan.times.iter().position(|t| *t >= -1e-12).unwrap_or(0);
+    let mut charts = Vec::new();
+    for (i, arm) in cell.arms.iter().enumerate() {
+        let Role::Slave {
+            leader, coupling, ..
+        } = &arm.role
+        else {
+            continue;
+        };
+        if matches!(coupling, Coupling::Rigid { .. }) {
+            continue;
+        }
+        let Some(poses) = armada_motion::output::relative_poses(cell, plan, i) else {
+            continue;
+        };
+        let leader = cell.arms.get(*leader).map_or("leader", |l| l.id.as_str());
+        let (xy, xz) =
+            relative_path_charts(arm.id.as_str(), leader, poses.get(first..).unwrap_or(&[]));
+        charts.push(xy);
+        charts.push(xz);
+    }
+    if charts.is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir).map_err(|source| FiguresError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    write(
+        &dir.join("relative-paths.svg"),
+        &stack_svg(&charts, 900, 600),
+    )
 }

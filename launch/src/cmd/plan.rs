@@ -11,6 +11,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let plan = plan_with(&cell, args.until).with_context(|| args.cell.display().to_string())?;
     output::write_plan(&cell, &plan, &args.out)?;
     armada_figures::write_figures(&plan, &args.out)?;
+    armada_figures::write_relative_paths(&cell, &plan, &args.out)?;
     println!(
         "cell {}: {}, {} every {} s, approach {:.3} s, time scale {:.4}",
         cell.name,
