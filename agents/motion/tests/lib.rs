@@ -5,6 +5,7 @@ mod cells;
 mod common;
 mod constraint;
 mod laws;
+mod paths;
 mod planning;
 mod preflight;
 mod vectors;

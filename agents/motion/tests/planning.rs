@@ -59,16 +59,23 @@ fn plan_outputs_follow_the_contract() {
     for arm in &cell.arms {
         let text = std::fs::read_to_string(dir.join(format!("{}.csv", arm.id))).unwrap();
         let mut lines = text.lines();
+        // A slave's pose in its leader's TCP frame follows its joints.
+        let slave = !arm.is_master();
+        let relative = if slave {
+            ",rx,ry,rz,rqw,rqx,rqy,rqz"
+        } else {
+            ""
+        };
         assert_eq!(
             lines.next().unwrap(),
-            "t,x,y,z,qw,qx,qy,qz,j1,j2,j3,j4,j5,j6"
+            format!("t,x,y,z,qw,qx,qy,qz,j1,j2,j3,j4,j5,j6{relative}")
         );
         let rows: Vec<Vec<f64>> = lines
             .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
             .collect();
         // Every multiple of the period, approach rows (t < 0) first, through the end.
         for (k, r) in rows.iter().enumerate() {
-            assert_eq!(r.len(), 14);
+            assert_eq!(r.len(), if slave { 21 } else { 14 });
             let expected = p.times[0] + k as f64 * cell.period;
             assert!((r[0] - expected).abs() < 1e-9, "row {k}: t = {}", r[0]);
         }
@@ -76,7 +83,7 @@ fn plan_outputs_follow_the_contract() {
         assert!(rows.last().unwrap()[0] >= 10.0 - 1e-9);
         // The pose is the arm's own base frame TCP from its joints.
         for r in rows.iter().step_by(97) {
-            let tcp = arm.tcp(&r[8..]).unwrap();
+            let tcp = arm.tcp(&r[8..14]).unwrap();
             assert!((tcp.translation.x - r[1]).abs() < 1e-9);
             assert!((tcp.translation.z - r[3]).abs() < 1e-9);
         }
