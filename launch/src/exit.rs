@@ -134,6 +134,22 @@ mod tests {
     }
 
     #[test]
+    fn a_relative_path_longer_than_the_task_fails_preflight() {
+        let err = anyhow::Error::new(MotionError::PathTooLong {
+            arm: "r1".into(),
+            path: 18.6,
+            task: 10.0,
+        });
+        assert_eq!(code_for(&err), PREFLIGHT);
+        let bad_file = anyhow::Error::new(MotionError::PathFile {
+            path: "seam.csv".into(),
+            line: 3,
+            detail: "`x`: `0.0x3` is not a finite number".into(),
+        });
+        assert_eq!(code_for(&bad_file), INVALID_INPUT);
+    }
+
+    #[test]
     fn an_arm_the_cell_lacks_is_invalid_input() {
         let err = anyhow::Error::new(AgentError::UnknownArm {
             arm: "r9".into(),

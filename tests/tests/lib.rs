@@ -14,4 +14,5 @@ mod launch;
 mod mixed;
 mod netns;
 mod rtde;
+mod seam;
 mod security;

@@ -8,7 +8,9 @@
 //! - [`Cell`]: a cell file (TOML, `deny_unknown_fields`) validated with errors naming the file,
 //!   line and key; every arm's URDF loaded and its IK solver proven.
 //! - [`coupling`]: the law, coupled ([`coupling::Relative::Fixed`]) and superposition
-//!   ([`coupling::Relative::Circle`]); [`plan::Setup::constraint`] and
+//!   ([`coupling::Relative::Circle`], and paths in time: timed waypoints
+//!   [`coupling::WaypointPath`], recorded samples [`coupling::RecordedPath`]);
+//!   [`plan::Setup::constraint`] and
 //!   [`plan::Setup::constraint_in_base`] evaluate it for a slave, for the planner, the agents
 //!   and the launcher alike.
 //! - [`trajectory`]: the master's time law (linear + slerp, quintic per segment).

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use armada_figures::{FiguresError, write_figures};
+use armada_figures::{FiguresError, write_figures, write_relative_paths};
 use armada_motion::{Cell, plan};
 
 use crate::xml::assert_svg;
@@ -55,4 +55,23 @@ fn an_unwritable_directory_is_an_error_naming_it() {
     assert_eq!(path, &file);
     assert!(err.to_string().contains(&file.display().to_string()));
     let _ = std::fs::remove_file(&file);
+}
+
+#[test]
+fn superposition_slaves_are_drawn_in_their_leaders_frame_and_rigid_ones_are_not() {
+    let cells = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../cells");
+    let dir = std::env::temp_dir().join(format!("armada-figures-rel-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let seam = Cell::load(cells.join("seam.toml")).unwrap();
+    write_relative_paths(&seam, &plan(&seam).unwrap(), &dir).unwrap();
+    let svg = std::fs::read_to_string(dir.join("relative-paths.svg")).unwrap();
+    assert_svg(&svg);
+    assert!(svg.contains("r1 in r2&apos;s TCP frame (x–y)"), "{svg}");
+    assert!(svg.contains(">x (mm)</text>") && svg.contains(">z (mm)</text>"));
+    // A cell of rigid slaves only has no relative path to draw.
+    let _ = std::fs::remove_dir_all(&dir);
+    let carry = Cell::load(cells.join("paper-carry.toml")).unwrap();
+    write_relative_paths(&carry, &plan(&carry).unwrap(), &dir).unwrap();
+    assert!(!dir.join("relative-paths.svg").exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }
