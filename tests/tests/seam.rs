@@ -179,3 +179,68 @@ fn seam_launch_runs_the_seam_on_the_turning_part() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn seam_with_wait_holds_the_master_until_the_seam_ends() {
+    let _serial = serial();
+    let dir = out_dir("wait");
+    std::fs::create_dir_all(&dir).unwrap();
+    // The part turns in 4 s, the seam takes about 9: the master waits for it.
+    let text = std::fs::read_to_string(workspace_root().join(CELL))
+        .unwrap()
+        .replace(
+            "../../agents",
+            workspace_root().join("agents").to_str().unwrap(),
+        )
+        .replace("duration = 10.0", "duration = 4.0")
+        .replace("blend = 0.005,", "blend = 0.005, wait = true,");
+    let cell_path = dir.join("seam-wait.toml");
+    std::fs::write(&cell_path, text).unwrap();
+    let cell = Cell::load(&cell_path).unwrap();
+    let Role::Slave {
+        coupling: Coupling::Path { path, wait: true },
+        ..
+    } = &cell.arms[1].role
+    else {
+        panic!("r1 waits")
+    };
+    assert!(path.duration() > 8.0);
+    let out_dir = dir.join("run");
+    let out = run_armada(
+        &[
+            "launch",
+            cell_path.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        T,
+    )
+    .unwrap();
+    assert_eq!(out.code(), Some(0), "{out:?}");
+    let (_, master) = read_poses(&out_dir.join("r2.csv"));
+    let (_, slave) = read_poses(&out_dir.join("r1.csv"));
+    // The run lasts as long as the seam; the master holds its last pose from 4 s on.
+    let (t_end, last, _) = master.last().unwrap();
+    assert!(*t_end >= path.duration(), "ended at {t_end} s");
+    for (t, pose, _) in master.iter().filter(|r| r.0 >= 4.0) {
+        let d = (pose.translation.vector - last.translation.vector).norm();
+        let r = pose.rotation.angle_to(&last.rotation);
+        assert!(d < 1e-9 && r < 1e-9, "t = {t}: the master moved");
+    }
+    // The slave ends its seam on its last waypoint.
+    let (ts, s_last, _) = slave.last().unwrap();
+    let (mb, sb) = (cell.arms[0].base, cell.arms[1].base);
+    let relative = (mb * last).inverse() * (sb * s_last);
+    let end = path.points().last().unwrap();
+    let d = (relative.translation.vector - end.translation.vector).norm();
+    assert!(d < 1e-6, "t = {ts}: {d} m from the last waypoint");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
+            .unwrap();
+    let r1 = &report["slaves"][0];
+    for c in 0..3 {
+        let mm = r1["max"][c].as_f64().unwrap().abs();
+        assert!(mm < 1.0, "axis {c}: {mm} mm relative error");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

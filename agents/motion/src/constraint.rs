@@ -12,8 +12,9 @@
 //! `W_l` is the leader's TCP in the cell world, `T_l` the same pose in the leader's base frame
 //! (`W_l = W_B_l · T_l`), `W_B_*` the arms' base poses, `t` the time along a relative path
 //! (the phase time at time scale 1, [`path_time`](crate::coupling::path_time)) and
-//! `u ∈ [0, 1]` the master's normalised progress ([`Setup::clock`] gives both for a phase). The leader's pose is right-multiplied by `X_s`, so the relative pose is kept
-//! whatever the leader does, turns included (the paper's eq. 2.12, which right-multiplies the
+//! `u ∈ [0, 1]` the master's normalised progress ([`Setup::clock`] gives both for a phase).
+//! The leader's pose is right-multiplied by `X_s`, so the relative pose is kept whatever the
+//! leader does, turns included (the paper's eq. 2.12, which right-multiplies the
 //! master's body increment instead, is only equal to this while the master does not rotate).
 //!
 //! The planner, the agents, the recorder, the bench and the launcher all call
