@@ -574,3 +574,31 @@ fn path_keys_are_checked_with_file_line_and_key() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_time_scaled_plan_slows_the_relative_path_with_the_group() {
+    // Tight corners at 0.2 m/s: the slave's joint accelerations need the group slowed.
+    let fast = "coupling = { kind = \"path\", speed = 0.2, blend = 0.001, points = [ { xyz = [-0.03, -0.03, 0.0], rpy = [3.141592653589793, 0.0, 0.0] }, { xyz = [0.03, -0.03, 0.0], rpy = [3.141592653589793, 0.0, 0.0] }, { xyz = [0.03, 0.03, 0.0], rpy = [3.141592653589793, 0.0, 0.0] }, { xyz = [-0.03, 0.03, 0.0], rpy = [3.141592653589793, 0.0, 0.0] } ] }";
+    let cell = Cell::load(seam_with("seam-fast", fast, &[])).unwrap();
+    let plan = armada_motion::plan(&cell).unwrap();
+    assert!(plan.time_scale > 1.05, "{}", plan.time_scale);
+    let setup = Setup::new(&cell).unwrap();
+    let Some(armada_motion::coupling::Relative::Path(path)) = &setup.relative[1] else {
+        panic!("a path")
+    };
+    let relative = output::relative_poses(&cell, &plan, 1).unwrap();
+    for (k, t) in plan.times.iter().enumerate().filter(|(_, t)| **t >= 0.0) {
+        let want = path.at(t / plan.time_scale);
+        assert_close(&relative[k], &want, 1e-9, "scaled relative pose");
+    }
+    // Its relative speed is the programmed one divided by the scale.
+    let (k, _) = plan
+        .times
+        .iter()
+        .enumerate()
+        .find(|(_, t)| **t >= 0.5 * path.duration() * plan.time_scale)
+        .unwrap();
+    let v =
+        (relative[k + 1].translation.vector - relative[k].translation.vector).norm() / cell.period;
+    assert!((v - 0.2 / plan.time_scale).abs() < 1e-6, "{v}");
+}
