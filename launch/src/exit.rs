@@ -6,7 +6,7 @@
 //! | 1 | any other failure |
 //! | 2 | invalid input: a command-line value, a file that cannot be read or written, or a file's contents (clap also uses 2) |
 //! | 3 | `armada ik`: the pose is unreachable |
-//! | 4 | `armada plan`: the cell is valid but fails preflight (reach, limits, branch flip) |
+//! | 4 | `armada plan`: the cell is valid but fails preflight (reach, limits, branch flip, a relative path longer than the task) |
 //! | 5 | `armada agent`: the arm or its group faulted (the report on stdout says why) |
 //! | 6 | `armada launch`: an arm failed (the message names it and why); the others held first |
 //! | 7 | `armada command`, `armada disturb`: an addressed arm was not in reach or did not show that it acted within `--timeout` (the message names it) |
@@ -112,7 +112,8 @@ fn motion_code(m: &MotionError) -> u8 {
     match m {
         MotionError::Unreachable { .. }
         | MotionError::Limit { .. }
-        | MotionError::BranchFlip { .. } => PREFLIGHT,
+        | MotionError::BranchFlip { .. }
+        | MotionError::PathTooLong { .. } => PREFLIGHT,
         _ => INVALID_INPUT,
     }
 }
@@ -130,6 +131,22 @@ mod tests {
         .context("writing the plan's figures");
         assert_eq!(code_for(&err), INVALID_INPUT);
         assert_eq!(code_for(&anyhow::anyhow!("something else")), 1);
+    }
+
+    #[test]
+    fn a_relative_path_longer_than_the_task_fails_preflight() {
+        let err = anyhow::Error::new(MotionError::PathTooLong {
+            arm: "r1".into(),
+            path: 18.6,
+            task: 10.0,
+        });
+        assert_eq!(code_for(&err), PREFLIGHT);
+        let bad_file = anyhow::Error::new(MotionError::PathFile {
+            path: "seam.csv".into(),
+            line: 3,
+            detail: "`x`: `0.0x3` is not a finite number".into(),
+        });
+        assert_eq!(code_for(&bad_file), INVALID_INPUT);
     }
 
     #[test]

@@ -264,10 +264,9 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
 fn on_stall(ctx: &mut Ctx, role: &mut Role, late_ns: u64, w: u64) {
     let limit = u64::from(ctx.deadline) * ctx.period_ns;
     let moving = ctx.start_at.is_some_and(|s| w >= s) && ctx.group.running();
-    if !moving || late_ns < limit {
+    if !moving || !ctx.stalls.begins(late_ns, limit) {
         return;
     }
-    ctx.stalls.record(late_ns);
     let ms = late_ns as f64 * 1e-6;
     match ctx.cell.on_stall {
         OnStall::Hold => {

@@ -159,13 +159,26 @@ pub(crate) struct Stalls {
     pub count: u64,
     /// The longest, ms.
     pub longest_ms: f64,
+    /// A stall is being caught up with: the ticks after it are late too until the loop has
+    /// computed the periods it missed, and they are the same stall.
+    pub open: bool,
 }
 
 impl Stalls {
-    /// Counts a stall of `late_ns`.
-    pub fn record(&mut self, late_ns: u64) {
-        self.count += 1;
+    /// A tick `late_ns` late, `limit_ns` being a stall: whether it begins a new stall (counted
+    /// then; the late ticks while catching up with it are not new ones).
+    pub fn begins(&mut self, late_ns: u64, limit_ns: u64) -> bool {
+        if late_ns < limit_ns {
+            self.open = false;
+            return false;
+        }
         self.longest_ms = self.longest_ms.max(late_ns as f64 * 1e-6);
+        if self.open {
+            return false;
+        }
+        self.open = true;
+        self.count += 1;
+        true
     }
 }
 
@@ -215,15 +228,6 @@ impl Ctx {
                 tracing::warn!(error = %e, t, "planned joints not solved");
                 self.prev_q.clone()
             }
-        }
-    }
-
-    /// The master path's progress u ∈ [0, 1] at phase `t`.
-    pub fn progress(&self, t: f64) -> f64 {
-        if t < 0.0 {
-            0.0
-        } else {
-            self.setup.path.sample(t, self.time_scale()).progress
         }
     }
 
@@ -497,6 +501,22 @@ pub(crate) fn check_step<V: Iterator<Item = f64>>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_late_ticks_catching_up_with_a_stall_are_that_stall() {
+        let mut s = Stalls::default();
+        let ms = 1_000_000;
+        assert!(!s.begins(3 * ms, 10 * ms));
+        assert!(s.begins(40 * ms, 10 * ms));
+        // Catching up: every tick still late, one period less each time.
+        for late in (11..40).rev() {
+            assert!(!s.begins(late * ms, 10 * ms));
+        }
+        assert!(!s.begins(ms, 10 * ms));
+        assert!(s.begins(12 * ms, 10 * ms));
+        assert_eq!(s.count, 2);
+        assert!((s.longest_ms - 40.0).abs() < 1e-9);
+    }
 
     fn limits(accel: Option<&[f64]>) -> StepLimits<'_, std::vec::IntoIter<f64>> {
         StepLimits {

@@ -89,7 +89,11 @@ impl ZenohOptions {
                 c
             }
         };
-        let mode = if self.router { "\"router\"" } else { "\"peer\"" };
+        let mode = if self.router {
+            "\"router\""
+        } else {
+            "\"peer\""
+        };
         set(&mut config, "mode", mode, "--config")?;
         let listen = if self.listen.is_empty() && self.config.is_none() {
             let scheme = if self.security.is_some() {

@@ -328,6 +328,7 @@ fn secured(cell: &Cell, identity: &str, listen: Option<&str>, connect: &[&str]) 
         connect: connect.iter().map(|c| c.to_string()).collect(),
         config: None,
         security: SessionSecurity::of_cell(cell, identity).unwrap(),
+        router: false,
     }
 }
 

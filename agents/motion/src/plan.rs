@@ -6,7 +6,7 @@ use nalgebra::Isometry3;
 
 use crate::MotionError;
 use crate::cell::{Arm, Cell, Role};
-use crate::coupling::Relative;
+use crate::coupling::{Relative, path_time};
 use crate::error::LimitKind;
 use crate::pose::pose_distance;
 use crate::preflight;
@@ -123,7 +123,17 @@ impl Setup {
             } = &cell.arms[i].role
             {
                 let rel = Relative::capture(coupling, &world0[*leader], &home_world[i]);
-                world0[i] = world0[*leader] * rel.at(0.0);
+                world0[i] = world0[*leader] * rel.at(0.0, 0.0);
+                if let Some(d) = rel.duration()
+                    && d > path.duration() + 1e-9
+                    && !coupling.waits()
+                {
+                    return Err(MotionError::PathTooLong {
+                        arm: cell.arms[i].id.to_string(),
+                        path: d,
+                        task: path.duration(),
+                    });
+                }
                 relative[i] = Some(rel);
             }
         }
@@ -188,7 +198,8 @@ impl Setup {
     /// the master's path, carried down the coupling graph by each slave's constraint.
     pub fn planned_world(&self, cell: &Cell, i: usize, t: f64, scale: f64) -> Isometry3<f64> {
         let ms = self.path.sample(t, scale);
-        self.world_in_chain(cell, i, &ms.pose, ms.progress, cell.arms.len())
+        let pt = path_time(t, scale);
+        self.world_in_chain(cell, i, &ms.pose, pt, ms.progress, cell.arms.len())
     }
 
     fn world_in_chain(
@@ -196,14 +207,15 @@ impl Setup {
         cell: &Cell,
         i: usize,
         master_tcp: &Isometry3<f64>,
+        pt: f64,
         u: f64,
         depth: usize,
     ) -> Isometry3<f64> {
         let arm = &cell.arms[i];
         match arm.role {
             Role::Slave { leader, .. } if depth > 0 => {
-                let l = self.world_in_chain(cell, leader, master_tcp, u, depth - 1);
-                self.constraint(i, &l, u).unwrap_or(l)
+                let l = self.world_in_chain(cell, leader, master_tcp, pt, u, depth - 1);
+                self.constraint(i, &l, pt, u).unwrap_or(l)
             }
             _ => cell.arms[cell.master].base * master_tcp,
         }

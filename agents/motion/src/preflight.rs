@@ -20,6 +20,7 @@ use nalgebra::{Isometry3, Matrix6xX};
 
 use crate::MotionError;
 use crate::cell::{Cell, Role};
+use crate::coupling::path_time;
 use crate::error::LimitKind;
 use crate::plan::{ArmSummary, Setup, ik_failure, robot, tip_target};
 use crate::pose::relative_error;
@@ -75,7 +76,8 @@ pub struct Step {
 fn sample_range(cell: &Cell, setup: &Setup, scale: f64, limit: Option<f64>) -> (i64, i64) {
     let period = cell.period;
     let n_approach = (setup.approach / period).round() as i64;
-    let mut end = setup.path.duration() * scale;
+    // The later of the master's task and a relative path it waits for.
+    let mut end = setup.duration() * scale;
     if let Some(l) = limit {
         end = end.min(l.max(0.0));
     }
@@ -133,7 +135,7 @@ pub fn walk(
                 let arm = &cell.arms[i];
                 let constrained = match arm.role {
                     Role::Slave { leader, .. } => {
-                        setup.constraint(i, &world_cmd[leader], ms.progress)
+                        setup.constraint(i, &world_cmd[leader], path_time(t, scale), ms.progress)
                     }
                     Role::Master { .. } => None,
                 };
@@ -176,6 +178,8 @@ fn set(s: &mut StepArm, arm: &crate::cell::Arm, tcp: Isometry3<f64>, q: Vec<f64>
 pub struct Checks<'a> {
     cell: &'a Cell,
     setup: &'a Setup,
+    /// The time scale of the walk.
+    scale: f64,
     /// Joints one and two samples back, per arm.
     back1: Vec<Vec<f64>>,
     back2: Vec<Vec<f64>>,
@@ -190,12 +194,13 @@ pub struct Checks<'a> {
 }
 
 impl<'a> Checks<'a> {
-    /// Checks for `cell`'s path with `setup`.
-    pub fn new(cell: &'a Cell, setup: &'a Setup) -> Checks<'a> {
+    /// Checks for `cell`'s path with `setup`, walked at time scale `scale`.
+    pub fn new(cell: &'a Cell, setup: &'a Setup, scale: f64) -> Checks<'a> {
         let n = cell.arms.len();
         Checks {
             cell,
             setup,
+            scale,
             back1: vec![Vec::new(); n],
             back2: vec![Vec::new(); n],
             t1: 0.0,
@@ -314,7 +319,12 @@ impl<'a> Checks<'a> {
             self.relative[i] = match arm.role {
                 Role::Slave { leader, .. } if s.t >= -1e-12 => self
                     .setup
-                    .constraint(i, &s.arms[leader].world, s.progress)
+                    .constraint(
+                        i,
+                        &s.arms[leader].world,
+                        path_time(s.t, self.scale),
+                        s.progress,
+                    )
                     .map(|c| relative_error(&c, &s.arms[i].world)),
                 _ => None,
             };
@@ -412,7 +422,7 @@ pub(crate) fn rounds(
     let mut round = 0;
     loop {
         sink.reset();
-        let mut checks = Checks::new(cell, setup);
+        let mut checks = Checks::new(cell, setup, scale);
         let mut samples = 0;
         let mut end = 0.0;
         walk(cell, setup, scale, limit, |s| {

@@ -191,7 +191,7 @@ fn streaming_preflight_is_the_kept_plan_without_its_samples() {
     cells.push(single("scaled-stream", "time_scaling = true", FAST));
     assert!(cells.len() >= 5);
     for cell in &cells {
-        let p = plan(&cell).unwrap();
+        let p = plan(cell).unwrap();
         let s = preflight(cell, None).unwrap();
         assert_eq!(s.time_scale, p.time_scale, "{}", cell.name);
         assert_eq!(s.approach, p.approach, "{}", cell.name);
