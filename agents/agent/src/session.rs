@@ -89,12 +89,15 @@ impl ZenohOptions {
                 c
             }
         };
-        let mode = if self.router {
-            "\"router\""
-        } else {
-            "\"peer\""
-        };
-        set(&mut config, "mode", mode, "--config")?;
+        // A peer, unless told to route (a cell's hub) or the configuration file chooses (e.g.
+        // `mode: "client"`, an agent linked to a router only).
+        let file_mode = self.config.is_some()
+            && config.get_json("mode").is_ok_and(|m| m != "null");
+        if self.router {
+            set(&mut config, "mode", "\"router\"", "--config")?;
+        } else if !file_mode {
+            set(&mut config, "mode", "\"peer\"", "--config")?;
+        }
         let listen = if self.listen.is_empty() && self.config.is_none() {
             let scheme = if self.security.is_some() {
                 SECURE_SCHEME

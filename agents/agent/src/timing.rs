@@ -3,7 +3,7 @@
 //!
 //! Every time is wall-clock Unix nanoseconds (the same clock on every process of one host).
 //! Records fill a preallocated chunk; a full chunk goes to a writer thread, which appends it to
-//! the file as CSV and hands the emptied chunk back. The control loop never allocates or writes,
+//! the file as CSV in small batches with pauses between them and hands the emptied chunk back. The control loop never allocates or writes,
 //! and the log's memory is a few chunks however long the run (soak runs measure the agent, not
 //! its records):
 //!
@@ -27,7 +27,13 @@ use crate::error::AgentError;
 pub const CHUNK: usize = 1 << 14;
 
 /// Chunks in the log: one filling, the others with the writer or waiting for it.
-const CHUNKS: usize = 3;
+const CHUNKS: usize = 4;
+
+/// Records the writer formats between two pauses (~0.1 ms of work).
+const BATCH: usize = 256;
+
+/// The writer's pause after each batch: a chunk drains in ~70 ms, it fills in seconds.
+const BATCH_PAUSE: std::time::Duration = std::time::Duration::from_millis(1);
 
 #[derive(Debug, Clone, Copy, Default)]
 enum Record {
@@ -147,13 +153,20 @@ fn write_chunks(
     let mut w = std::io::BufWriter::new(file);
     writeln!(w, "kind,a,b,c")?;
     while let Ok(mut chunk) = chunks.recv() {
-        for r in &chunk {
-            match r {
-                Record::Published(s, at) => writeln!(w, "pub,{s},{at},")?,
-                Record::Received(s, cb, h) => writeln!(w, "recv,{s},{cb},{h}")?,
-                Record::Used(p, s, ph) => writeln!(w, "use,{p},{s},{ph}")?,
-                Record::None => {}
+        for batch in chunk.chunks(BATCH) {
+            for r in batch {
+                match r {
+                    Record::Published(s, at) => writeln!(w, "pub,{s},{at},")?,
+                    Record::Received(s, cb, h) => writeln!(w, "recv,{s},{cb},{h}")?,
+                    Record::Used(p, s, ph) => writeln!(w, "use,{p},{s},{ph}")?,
+                    Record::None => {}
+                }
             }
+            // This thread inherits the agent's real-time priority (`chrt -f`): writing a whole
+            // chunk at once would hold a core for milliseconds, and with every agent of a
+            // bench filling its chunk in the same second, stall them all. A pause after each
+            // small batch lets the control loops run.
+            std::thread::sleep(BATCH_PAUSE);
         }
         chunk.clear();
         // The log may be gone (its last chunk needs no return).

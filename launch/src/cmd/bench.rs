@@ -200,8 +200,9 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
 
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
     let endpoint = free_loopback_endpoint()?;
-    // The agents' links (see `Topology`): without gossip each agent keeps only the links it
-    // opens; with a router, the bench's own router session is the meeting point.
+    // The agents' links (see `Topology`): without gossip (or its autoconnect) each agent keeps
+    // only the links it opens; with a router, the bench's own router session is the meeting
+    // point and brokers between them.
     let gossip_off = match a.topology {
         Topology::Mesh => None,
         Topology::Star | Topology::Router => {
@@ -211,9 +212,19 @@ fn latency(a: &LatencyArgs) -> anyhow::Result<()> {
                 ));
             }
             let path = out.join("agents.json5");
+            // Zenoh 1.x routers route for clients; between peers only as failover brokering,
+            // which needs the peers' gossip (and did not route between listen-less peers
+            // here). With a router the agents are its clients.
+            let mode = if a.topology == Topology::Router {
+                "mode: \"client\", "
+            } else {
+                ""
+            };
             std::fs::write(
                 &path,
-                "{ scouting: { multicast: { enabled: false }, gossip: { enabled: false } } }\n",
+                format!(
+                    "{{ {mode}scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}\n"
+                ),
             )
             .with_context(|| format!("writing {}", path.display()))?;
             Some(path)

@@ -27,6 +27,9 @@ pub(crate) struct Master {
     speed_cap: f64,
     /// The latest execution time whose planned sample is published.
     published_until: Option<u64>,
+    /// A rebase's pause (`on_stall = "rebase"`): the execution times after the first and
+    /// before the second, which no sample covers and no period commands.
+    pause: Option<(u64, u64)>,
     /// When each arm's joint stream last arrived, by index.
     joints_seen: JointsSeen,
     /// The calibration hash each arm publishes, by index.
@@ -50,6 +53,7 @@ impl Master {
             schedule: None,
             speed_cap: 1.0,
             published_until: None,
+            pause: None,
             joints_seen,
             calibrations: vec![None; expected.len()],
             expected,
@@ -114,7 +118,8 @@ impl Master {
     /// The periods up to the last one published stay as published (every follower may have
     /// commanded them); the group's time law pauses from there until the period before the
     /// current one, so every arm goes on from the last published phase together. The periods
-    /// in the pause, computed now as the loop catches up, stand at that phase.
+    /// in the pause are neither published nor commanded: every arm stands through them as it
+    /// stood through the stall, and the next step is one period of the path.
     pub fn rebase(&mut self, ctx: &mut Ctx, w: u64, late_ns: u64) {
         let (Some(sched), Some(start), Some(published)) =
             (self.schedule.as_mut(), ctx.start_at, self.published_until)
@@ -130,6 +135,7 @@ impl Master {
         let from = seconds_between(start, published);
         let until = seconds_between(start, resume - ctx.period_ns);
         sched.pause(from, until);
+        self.pause = Some((published, resume));
         tracing::warn!(
             paused_ms = (until - from) * 1e3,
             "group time law rebased over the stall"
@@ -186,6 +192,11 @@ impl Master {
         ctx.out.pose(PoseSource::Planned, w, t, &pose, velocity);
     }
 
+    /// Whether execution time `w` lies in a rebase's pause.
+    fn in_pause(&self, w: u64) -> bool {
+        self.pause.is_some_and(|(after, before)| w > after && w < before)
+    }
+
     /// Publishes every execution time from the start up to the window ahead of `w` not yet
     /// published. It begins before this arm's own start when a follower leads further ahead
     /// than the master (so no follower starts starved), and the first call publishes the whole
@@ -204,6 +215,10 @@ impl Master {
             .max(w)
             .max(start);
         while next <= ahead {
+            if let Some((_, before)) = self.pause.filter(|_| self.in_pause(next)) {
+                next = before;
+                continue;
+            }
             self.publish_planned_at(ctx, next);
             next += ctx.period_ns;
         }
@@ -228,6 +243,11 @@ impl Master {
         }
         ctx.phase = t;
         self.publish_ahead(ctx, w, start);
+        if self.in_pause(w) {
+            // A rebase's pause: stand as through the stall (not a solved step: the first one
+            // after the pause is one period of the path, checked as the start of a motion).
+            return (ctx.prev_q.clone(), false);
+        }
         if t < 0.0 || ctx.group.fault().is_some() {
             // Approach, or a fault: follow the preflighted plan along the (braking) schedule,
             // the same path the published samples describe and the followers brake along, so
