@@ -91,8 +91,7 @@ impl ZenohOptions {
         };
         // A peer, unless told to route (a cell's hub) or the configuration file chooses (e.g.
         // `mode: "client"`, an agent linked to a router only).
-        let file_mode = self.config.is_some()
-            && config.get_json("mode").is_ok_and(|m| m != "null");
+        let file_mode = self.config.is_some() && config.get_json("mode").is_ok_and(|m| m != "null");
         if self.router {
             set(&mut config, "mode", "\"router\"", "--config")?;
         } else if !file_mode {

@@ -194,7 +194,8 @@ impl Master {
 
     /// Whether execution time `w` lies in a rebase's pause.
     fn in_pause(&self, w: u64) -> bool {
-        self.pause.is_some_and(|(after, before)| w > after && w < before)
+        self.pause
+            .is_some_and(|(after, before)| w > after && w < before)
     }
 
     /// Publishes every execution time from the start up to the window ahead of `w` not yet
