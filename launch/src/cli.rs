@@ -439,10 +439,11 @@ pub struct LatencyArgs {
     /// A Zenoh JSON5 configuration every agent of the bench uses (e.g. transport tuning).
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
-    /// How the agents are linked: `mesh` (every agent connects to the master and Zenoh's
-    /// gossip links every pair), `star` (the same links, gossip off: each slave only to the
-    /// master), `router` (every agent to a Zenoh router the bench runs, gossip off).
-    #[arg(long, value_enum, default_value_t = Topology::Mesh)]
+    /// How the agents are linked: `star` (each slave to its leader, the master, only: gossip
+    /// off), `mesh` (the same connections, and Zenoh's gossip links every pair), `router`
+    /// (every agent a client of a Zenoh router the bench runs). docs/BENCHMARKS.md compares
+    /// them.
+    #[arg(long, value_enum, default_value_t = Topology::Star)]
     pub topology: Topology,
     /// Directory for the generated cell, timing records and bench.json (default:
     /// runs/bench-latency-<N>x<HZ>hz).
