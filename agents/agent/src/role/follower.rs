@@ -382,7 +382,10 @@ impl Follower {
         if t >= ctx.end_phase() - 1e-9 && leader_done && ctx.group.finish() {
             ctx.publish_status(true);
         }
-        (solved.q, true)
+        // A carried-on sample is an estimate: the step back onto the leader's real samples
+        // when they arrive is checked for speed, not counted as a steady motion's
+        // acceleration (as after any period without a fresh sample).
+        (solved.q, !late)
     }
 
     /// Publishes this arm's own planned pose for a leader sample (so its followers can
