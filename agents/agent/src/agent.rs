@@ -321,7 +321,6 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         first_hold_unix_nanos: ctx.first_hold_at,
         host_stalls: ctx.stalls.count,
         longest_host_stall_ms: ctx.stalls.longest_ms,
-        extrapolated_periods: ctx.stats.extrapolated,
         phase: ctx.phase,
     };
     let _ = session.close().wait();

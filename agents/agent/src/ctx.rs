@@ -36,8 +36,6 @@ pub(crate) struct Stats {
     pub compute: Samples,
     /// Coupling law + IK + checks, µs.
     pub solve: Samples,
-    /// Periods commanded from a late leader sample carried on along its twist.
-    pub extrapolated: u64,
 }
 
 /// A requested push on the simulated arm: when, TCP offset (m), duration (s).

@@ -69,11 +69,6 @@ pub struct RunReport {
     /// The longest of them, ms.
     #[serde(default)]
     pub longest_host_stall_ms: f64,
-    /// Periods a follower commanded from its leader's newest sample carried on along its
-    /// twist, because the sample for the period had not arrived (at most `deadline` in a row;
-    /// beyond, `stale_leader`).
-    #[serde(default)]
-    pub extrapolated_periods: u64,
     /// Highest phase time reached, s (not finite, written as `null`, for an arm that never
     /// started).
     #[serde(deserialize_with = "null_as_nan")]
@@ -110,7 +105,6 @@ mod tests {
             first_hold_unix_nanos: None,
             host_stalls: 0,
             longest_host_stall_ms: 0.0,
-            extrapolated_periods: 0,
             phase: f64::NEG_INFINITY,
         };
         let text = serde_json::to_string(&r).unwrap();

@@ -50,7 +50,6 @@ fn report() -> RunReport {
         first_hold_unix_nanos: Some(1_700_000_000_123_456_789),
         host_stalls: 1,
         longest_host_stall_ms: 42.5,
-        extrapolated_periods: 4,
         phase: 2.5,
     }
 }

@@ -85,29 +85,6 @@ impl LeaderBuffer {
         self.samples.back().copied().filter(|s| s.unix <= w)
     }
 
-    /// Dead reckoning through late samples: the newest sample before `w`, if it is at most
-    /// `reach` ns before it, carried on to `w` with its twist (position along the linear
-    /// velocity, attitude about the angular one, phase at the observed rate). The returned
-    /// sample keeps the newest sample's stamp in `unix` (it is that sample, extrapolated).
-    pub fn extrapolate(&self, w: u64, reach: u64) -> Option<Timed> {
-        let a = *self.samples.back()?;
-        if a.unix >= w || w - a.unix > reach {
-            return None;
-        }
-        let dt = seconds_between(a.unix, w);
-        let v = Vector3::new(a.twist[0], a.twist[1], a.twist[2]);
-        let om = Vector3::new(a.twist[3], a.twist[4], a.twist[5]);
-        let pose = Isometry3::from_parts(
-            Translation3::from(a.pose.translation.vector + v * dt),
-            UnitQuaternion::from_scaled_axis(om * dt) * a.pose.rotation,
-        );
-        Some(Timed {
-            phase: a.phase + self.observed_rate() * dt,
-            pose,
-            ..a
-        })
-    }
-
     /// The pose for execution time `w`, interpolated between the samples around it; `None`
     /// when no sample is at or after `w`, or none before it to interpolate from.
     pub fn at(&mut self, w: u64) -> Option<Timed> {
@@ -290,40 +267,25 @@ impl Follower {
         } else {
             self.planned.at(w)
         };
-        let (ls, late) = match sample {
-            Some(ls) => {
-                self.starved = 0;
-                // How long before this period's tick (the loop's time) the sample arrived.
-                ctx.stats
-                    .lead
-                    .push(seconds_between(ls.received, w.saturating_sub(ctx.lead_ns)) * 1e6);
-                (ls, false)
+        let Some(ls) = sample else {
+            // The leader's silence counts, not this loop's own stall.
+            if !ctx.in_stall_grace(unix_nanos()) {
+                self.starved += 1;
             }
-            None => {
-                // The leader's silence counts, not this loop's own stall.
-                if !ctx.in_stall_grace(unix_nanos()) {
-                    self.starved += 1;
-                }
-                if self.starved > ctx.deadline {
-                    let reason = format!(
-                        "no pose from leader {} for {} periods",
-                        ctx.cell.arms[self.leader].id, self.starved
-                    );
-                    ctx.raise(FaultCode::StaleLeader, reason);
-                    return (ctx.prev_q.clone(), false);
-                }
-                // A late sample (not a lost leader, yet): carry the newest one on along its
-                // twist rather than stand and then jump when the late ones arrive.
-                let reach = u64::from(ctx.deadline) * ctx.period_ns;
-                match (!ctx.follow_latest)
-                    .then(|| self.planned.extrapolate(w, reach))
-                    .flatten()
-                {
-                    Some(ls) => (ls, true),
-                    None => return (ctx.prev_q.clone(), false),
-                }
+            if self.starved > ctx.deadline {
+                let reason = format!(
+                    "no pose from leader {} for {} periods",
+                    ctx.cell.arms[self.leader].id, self.starved
+                );
+                ctx.raise(FaultCode::StaleLeader, reason);
             }
+            return (ctx.prev_q.clone(), false);
         };
+        self.starved = 0;
+        // How long before this period's tick (the loop's time) the sample arrived.
+        ctx.stats
+            .lead
+            .push(seconds_between(ls.received, w.saturating_sub(ctx.lead_ns)) * 1e6);
         let t = ls.phase;
         ctx.phase = t;
         if ctx.group.begin_running() {
@@ -333,12 +295,7 @@ impl Follower {
             return (ctx.plan_joints(t), false);
         }
         if let Some(log) = ctx.timing.as_mut() {
-            // An extrapolated period is logged with the stamp of the sample it carried on (a
-            // late period, in the bench's count).
             log.used(w, ls.unix, ls.phase);
-        }
-        if late {
-            ctx.stats.extrapolated += 1;
         }
         let solve_started = Instant::now();
         let leader_tcp = match self.track {
@@ -382,10 +339,7 @@ impl Follower {
         if t >= ctx.end_phase() - 1e-9 && leader_done && ctx.group.finish() {
             ctx.publish_status(true);
         }
-        // A carried-on sample is an estimate: the step back onto the leader's real samples
-        // when they arrive is checked for speed, not counted as a steady motion's
-        // acceleration (as after any period without a fresh sample).
-        (solved.q, !late)
+        (solved.q, true)
     }
 
     /// Publishes this arm's own planned pose for a leader sample (so its followers can
@@ -443,39 +397,6 @@ mod tests {
         assert!((b.at(3_000).unwrap().pose.translation.x - 4.0).abs() < 1e-12);
         // Nothing at or after: no sample.
         assert!(b.at(3_001).is_none());
-    }
-
-    #[test]
-    fn a_late_sample_is_carried_on_along_the_newest_ones_twist() {
-        let mut b = LeaderBuffer::default();
-        // 1 m/s in x and 0.5 rad/s about z, one sample per ms.
-        let at = |k: u64| {
-            let t = k as f64 * 1e-3;
-            Timed {
-                unix: 1_000_000_000 + k * 1_000_000,
-                phase: t,
-                pose: Isometry3::from_parts(
-                    Translation3::new(t, 0.0, 0.0),
-                    UnitQuaternion::from_scaled_axis(Vector3::z() * 0.5 * t),
-                ),
-                twist: [1.0, 0.0, 0.0, 0.0, 0.0, 0.5],
-                received: 0,
-            }
-        };
-        for k in 0..5 {
-            b.insert(at(k));
-        }
-        let w = at(9).unix;
-        assert!(b.at(w).is_none());
-        let e = b.extrapolate(w, 5_000_000).unwrap();
-        let want = at(9);
-        assert!((e.pose.translation.vector - want.pose.translation.vector).norm() < 1e-12);
-        assert!(e.pose.rotation.angle_to(&want.pose.rotation) < 1e-12);
-        assert!((e.phase - want.phase).abs() < 1e-12);
-        assert_eq!(e.unix, at(4).unix, "it is the newest sample, carried on");
-        // Not beyond the reach, not backwards.
-        assert!(b.extrapolate(at(10).unix, 5_000_000).is_none());
-        assert!(b.extrapolate(at(4).unix, 5_000_000).is_none());
     }
 
     proptest! {

@@ -116,9 +116,8 @@ impl Master {
     /// This agent's loop was stalled (`on_stall = "rebase"`): its tick for execution time `w`
     /// runs `late_ns` late, so the execution times from `w` to now were not published ahead.
     /// The periods up to the last one published stay as published (every follower may have
-    /// commanded them), and so do the `deadline` periods after it (a follower without samples
-    /// carries the newest on along its twist that far); the group's time law pauses from there
-    /// until the period before the current one, so every arm goes on from there together. The periods
+    /// commanded them); the group's time law pauses from there until the period before the
+    /// current one, so every arm goes on from the last published phase together. The periods
     /// in the pause are neither published nor commanded: every arm stands through them as it
     /// stood through the stall, and the next step is one period of the path.
     pub fn rebase(&mut self, ctx: &mut Ctx, w: u64, late_ns: u64) {
@@ -130,16 +129,13 @@ impl Master {
         // The execution time of the current period, on the group's grid.
         let now = w + late_ns.div_ceil(ctx.period_ns) * ctx.period_ns;
         let resume = ctx.changeable_from(now);
-        // A follower without samples carries the newest on along its twist for up to
-        // `deadline` periods (Follower::tick), as the law goes on: the pause begins there.
-        let carried = published + u64::from(ctx.deadline) * ctx.period_ns;
-        if resume <= carried + ctx.period_ns {
+        if resume <= published + ctx.period_ns {
             return;
         }
-        let from = seconds_between(start, carried);
+        let from = seconds_between(start, published);
         let until = seconds_between(start, resume - ctx.period_ns);
         sched.pause(from, until);
-        self.pause = Some((carried, resume));
+        self.pause = Some((published, resume));
         tracing::warn!(
             paused_ms = (until - from) * 1e3,
             "group time law rebased over the stall"
