@@ -153,13 +153,23 @@ fn a_hundred_holds_and_resumes_in_each_carry_never_fault_and_the_path_continues(
 /// deadline of 5 periods, shorter than the master's patience with a quiet peer); returns each
 /// agent's exit code and report.
 fn stalled_run(path: &str) -> BTreeMap<String, (Option<i32>, serde_json::Value)> {
-    let (cell, m, procs) = group(path, |arm| {
+    run_to_the_end(path, |arm| {
         if arm == "r1" {
             &["--stall-at", "1.0", "--stall-for", "0.04", "--until", "2.0"]
         } else {
             &["--until", "2.0"]
         }
-    });
+    })
+}
+
+/// Runs the group of `path` (each agent with the arguments `args` gives its arm) until every
+/// arm finished or faulted (or holds on a fault), shuts it down, and returns each agent's exit
+/// code and report.
+fn run_to_the_end(
+    path: &str,
+    args: impl Fn(&str) -> &'static [&'static str],
+) -> BTreeMap<String, (Option<i32>, serde_json::Value)> {
+    let (cell, m, procs) = group(path, args);
     m.wait_until(RUN, "every arm finished or faulted", |l| {
         cell.arms.iter().all(|a| {
             l.status(a.id.as_str()).is_some_and(|(_, s)| {
@@ -235,27 +245,11 @@ fn a_host_stall_is_named_and_ridden_out_or_held_as_the_cell_says() {
 #[test]
 fn a_whole_group_stall_past_the_preview_is_rebased_and_every_arm_finishes() {
     let _serial = serial();
-    let (cell, m, procs) = group("launch/cells/four-arm-carry.toml", |_| {
+    let ends = run_to_the_end("launch/cells/four-arm-carry.toml", |_| {
         &["--stall-at", "1.0", "--stall-for", "0.2", "--until", "2.0"]
     });
-    m.wait_until(RUN, "every arm finished or faulted", |l| {
-        cell.arms.iter().all(|a| {
-            l.status(a.id.as_str()).is_some_and(|(_, s)| {
-                matches!(s, ArmState::Finished | ArmState::Fault { .. })
-                    || (matches!(s, ArmState::Holding { .. }) && any_fault(l, &cell).is_some())
-            })
-        })
-    })
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    m.send(Command::Shutdown).unwrap();
-    for p in procs {
-        let name = p.name().to_string();
-        let (code, out) = p.finish(Duration::from_secs(20));
-        let report = out
-            .lines()
-            .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-            .unwrap_or_else(|| panic!("{name} printed no report: {out}"));
+    assert_eq!(ends.len(), 4);
+    for (name, (code, report)) in ends {
         assert_eq!(code, Some(0), "{name}: {report}");
         assert_eq!(report["outcome"], "finished", "{name}: {report}");
         assert!(
