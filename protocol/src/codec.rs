@@ -28,8 +28,8 @@ use crate::error::ProtocolError;
 use crate::ids::ArmId;
 use crate::message::{
     ArmState, ArmStatus, Calibration, Disturbance, DisturbanceState, GroupCommand, JointSample,
-    MAX_JOINTS, Message, MessageBody, MessageKind, Pose, PoseSample, PoseSource, SpeedRequest,
-    Stamp, Target, TargetRejected,
+    MAX_JOINTS, Membership, Message, MessageBody, MessageKind, Pose, PoseSample, PoseSource,
+    Roster, RosterEntry, SpeedRequest, Stamp, Target, TargetRejected,
 };
 use crate::validate::Validate;
 
@@ -129,6 +129,7 @@ pub fn encode_into(msg: &Message, buf: &mut Vec<u8>) -> Result<(), ProtocolError
         Message::Target(m) => encode_body_into(m, buf),
         Message::Disturbance(m) => encode_body_into(m, buf),
         Message::TargetRejected(m) => encode_body_into(m, buf),
+        Message::Roster(m) => encode_body_into(m, buf),
     }
 }
 
@@ -219,6 +220,9 @@ fn decode_payload(
         MessageKind::TargetRejected => Message::TargetRejected(
             payload_from::<RawTargetRejected>(kind, payload, frame_len)?.check()?,
         ),
+        MessageKind::Roster => {
+            Message::Roster(payload_from::<RawRoster>(kind, payload, frame_len)?.check()?)
+        }
     })
 }
 
@@ -328,6 +332,43 @@ struct RawTargetRejected {
     stamp: Stamp,
     rejected: u64,
     reason: String,
+}
+
+#[derive(Deserialize)]
+struct RawRosterEntry {
+    arm: String,
+    membership: Membership,
+}
+
+#[derive(Deserialize)]
+struct RawRoster {
+    arm: String,
+    seq: u64,
+    stamp: Stamp,
+    start_unix_nanos: u64,
+    members: Vec<RawRosterEntry>,
+}
+
+impl RawRoster {
+    fn check(self) -> Result<Roster, ProtocolError> {
+        let members = self
+            .members
+            .into_iter()
+            .map(|e| {
+                Ok(RosterEntry {
+                    arm: ArmId::new(e.arm)?,
+                    membership: e.membership,
+                })
+            })
+            .collect::<Result<_, ProtocolError>>()?;
+        Ok(Roster {
+            arm: ArmId::new(self.arm)?,
+            seq: self.seq,
+            stamp: self.stamp,
+            start_unix_nanos: self.start_unix_nanos,
+            members,
+        })
+    }
 }
 
 impl RawTargetRejected {

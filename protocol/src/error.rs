@@ -160,6 +160,15 @@ pub enum ProtocolError {
         max: usize,
     },
 
+    /// A [`Roster`](crate::Roster) has more entries than [`MAX_ROSTER`](crate::MAX_ROSTER).
+    #[error("roster has {len} entries; at most {max}")]
+    RosterLength {
+        /// Entries in the roster.
+        len: usize,
+        /// The maximum, [`MAX_ROSTER`](crate::MAX_ROSTER).
+        max: usize,
+    },
+
     /// A [`SpeedRequest`](crate::SpeedRequest)'s factor is outside (0, 1].
     #[error("speed factor {factor} is outside (0, 1]")]
     SpeedFactorOutOfRange {

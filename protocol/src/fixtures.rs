@@ -6,8 +6,8 @@
 use crate::ids::ArmId;
 use crate::message::{
     ArmState, ArmStatus, Calibration, Command, Disturbance, DisturbanceState, FaultCode,
-    GroupCommand, JointSample, Message, Pose, PoseSample, PoseSource, SpeedRequest, Stamp, Target,
-    TargetRejected,
+    GroupCommand, JointSample, Membership, Message, Pose, PoseSample, PoseSource, Roster,
+    RosterEntry, SpeedRequest, Stamp, Target, TargetRejected,
 };
 
 /// The arm id used by every fixture: `master`.
@@ -145,6 +145,34 @@ pub fn target_rejected() -> TargetRejected {
     }
 }
 
+/// The master's roster of an open cell: itself in, `north` catching its grasp, `south`
+/// refused.
+pub fn roster() -> Roster {
+    let entry = |id: &str, membership| RosterEntry {
+        arm: ArmId::new(id).unwrap_or_else(|_| arm()),
+        membership,
+    };
+    Roster {
+        arm: arm(),
+        seq: 6,
+        stamp: stamp(),
+        start_unix_nanos: 1_750_000_000_000_000_000,
+        members: vec![
+            RosterEntry {
+                arm: arm(),
+                membership: Membership::In,
+            },
+            entry("north", Membership::Joining),
+            entry(
+                "south",
+                Membership::Refused {
+                    reason: "its base is 5.0 mm and 0.00° from the master's copy".into(),
+                },
+            ),
+        ],
+    }
+}
+
 /// One valid message of every kind, in tag order.
 pub fn one_of_each() -> Vec<Message> {
     vec![
@@ -157,5 +185,6 @@ pub fn one_of_each() -> Vec<Message> {
         target().into(),
         disturbance().into(),
         target_rejected().into(),
+        roster().into(),
     ]
 }

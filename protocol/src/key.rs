@@ -48,6 +48,9 @@ pub const SHUTDOWN_SEGMENT: &str = "shutdown";
 /// The segment after `_group` of the disturb key.
 pub const DISTURB_SEGMENT: &str = "disturb";
 
+/// The segment after `_group` of the leave key.
+pub const LEAVE_SEGMENT: &str = "leave";
+
 /// How often an agent republishes its [`ArmStatus`](crate::ArmStatus) when nothing changes.
 pub const STATUS_HEARTBEAT: Duration = Duration::from_secs(1);
 
@@ -79,11 +82,14 @@ pub enum Stream {
     Disturbance,
     /// `target-rejected`: a live master's [`TargetRejected`](crate::TargetRejected)s.
     TargetRejected,
+    /// `roster`: the master's [`Roster`](crate::Roster) (who is in the group), on change and
+    /// every [`STATUS_HEARTBEAT`].
+    Roster,
 }
 
 impl Stream {
     /// Every stream.
-    pub const ALL: [Stream; 10] = [
+    pub const ALL: [Stream; 11] = [
         Self::PosePlanned,
         Self::PoseMeasured,
         Self::Joints,
@@ -94,6 +100,7 @@ impl Stream {
         Self::Target,
         Self::Disturbance,
         Self::TargetRejected,
+        Self::Roster,
     ];
 
     /// The stream's key segment.
@@ -109,6 +116,7 @@ impl Stream {
             Self::Target => "target",
             Self::Disturbance => "disturbance",
             Self::TargetRejected => "target-rejected",
+            Self::Roster => "roster",
         }
     }
 
@@ -132,6 +140,7 @@ impl Stream {
             Self::Target => Some(MessageKind::Target),
             Self::Disturbance => Some(MessageKind::Disturbance),
             Self::TargetRejected => Some(MessageKind::TargetRejected),
+            Self::Roster => Some(MessageKind::Roster),
             Self::Alive => None,
         }
     }
@@ -145,6 +154,7 @@ impl Stream {
             | Self::Target
             | Self::Disturbance => Some(Qos::REAL_TIME),
             Self::Status | Self::Speed | Self::TargetRejected => Some(Qos::CONTROL),
+            Self::Roster => Some(Qos::HEARTBEAT),
             Self::Calibration => Some(Qos::CONFIG),
             Self::Alive => None,
         }
@@ -174,7 +184,7 @@ impl FromStr for Stream {
 /// `_launcher`), so a secured cell lets each member hold the group on its own key only; the
 /// other kinds have one key each, which the access-control list grants to the master
 /// ([`GroupTopic::Start`]) or to operators ([`GroupTopic::Resume`], [`GroupTopic::Shutdown`],
-/// [`GroupTopic::Disturb`]).
+/// [`GroupTopic::Disturb`], [`GroupTopic::Leave`]).
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum GroupTopic {
     /// `_group/start`: [`Command::Start`], sent by the master.
@@ -190,6 +200,8 @@ pub enum GroupTopic {
     Shutdown,
     /// `_group/disturb`: [`Command::Disturb`], sent by operators.
     Disturb,
+    /// `_group/leave`: [`Command::Leave`], sent by operators.
+    Leave,
 }
 
 impl GroupTopic {
@@ -203,6 +215,7 @@ impl GroupTopic {
             Command::Resume => Self::Resume,
             Command::Shutdown => Self::Shutdown,
             Command::Disturb { .. } => Self::Disturb,
+            Command::Leave { .. } => Self::Leave,
         }
     }
 
@@ -215,6 +228,7 @@ impl GroupTopic {
                 | (Self::Resume, Command::Resume)
                 | (Self::Shutdown, Command::Shutdown)
                 | (Self::Disturb, Command::Disturb { .. })
+                | (Self::Leave, Command::Leave { .. })
         )
     }
 
@@ -241,6 +255,7 @@ impl GroupTopic {
             Self::Resume => f.write_str(RESUME_SEGMENT),
             Self::Shutdown => f.write_str(SHUTDOWN_SEGMENT),
             Self::Disturb => f.write_str(DISTURB_SEGMENT),
+            Self::Leave => f.write_str(LEAVE_SEGMENT),
         }
     }
 }
@@ -308,6 +323,15 @@ impl Qos {
     pub const CONTROL: Qos = Qos {
         reliability: Reliability::Reliable,
         congestion: Congestion::Block,
+        priority: Priority::InteractiveHigh,
+        express: true,
+    };
+    /// State that is repeated every heartbeat (the roster): reliable, but **drop** on
+    /// congestion (the next one supersedes it; its sender's control loop never waits on a
+    /// congested or cut link), interactive-high priority, express.
+    pub const HEARTBEAT: Qos = Qos {
+        reliability: Reliability::Reliable,
+        congestion: Congestion::Drop,
         priority: Priority::InteractiveHigh,
         express: true,
     };
@@ -471,6 +495,7 @@ pub fn parse(key: &str) -> Result<ParsedKey, ProtocolError> {
             (RESUME_SEGMENT, 4) => GroupTopic::Resume,
             (SHUTDOWN_SEGMENT, 4) => GroupTopic::Shutdown,
             (DISTURB_SEGMENT, 4) => GroupTopic::Disturb,
+            (LEAVE_SEGMENT, 4) => GroupTopic::Leave,
             (HOLD_SEGMENT, 5) => {
                 if let Some(p) = identity_problem(rest[1]) {
                     return Err(bad(KeyProblem::Identity(p)));

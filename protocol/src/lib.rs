@@ -78,8 +78,9 @@ pub use json::{decode_target_json, encode_target_json};
 pub use key::{GroupTopic, Stream};
 pub use message::{
     ArmState, ArmStatus, Calibration, Command, Disturbance, DisturbanceState, FaultCode,
-    GroupCommand, JointSample, MAX_JOINTS, Message, MessageBody, MessageKind, Pose, PoseSample,
-    PoseSource, SpeedRequest, Stamp, Target, TargetRejected, UnknownFaultCode,
+    GroupCommand, JointSample, MAX_JOINTS, MAX_ROSTER, Membership, Message, MessageBody,
+    MessageKind, Pose, PoseSample, PoseSource, Roster, RosterEntry, SpeedRequest, Stamp, Target,
+    TargetRejected, UnknownFaultCode,
 };
 pub use validate::{
     MAX_SEGMENT_LEN, MAX_TEXT_BYTES, QUAT_NORM_TOLERANCE, Validate, segment_problem,

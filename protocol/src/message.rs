@@ -125,11 +125,15 @@ pub enum FaultCode {
     /// The agent's own host did not run it for longer than the cell allows (its control loop
     /// stalled): the arm's commands ran out, or its peers saw it go quiet.
     HostStall,
+    /// An arm could not join a running group (open cells): the master refused it (its
+    /// calibration differs from the master's copy, its leader is not in the group…) or it
+    /// cannot reach its moving constraint within its limits. The group goes on without it.
+    JoinRefused,
 }
 
 impl FaultCode {
     /// Every fault code, in wire order.
-    pub const ALL: [FaultCode; 13] = [
+    pub const ALL: [FaultCode; 14] = [
         Self::IkFailure,
         Self::JointLimit,
         Self::VelocityLimit,
@@ -143,6 +147,7 @@ impl FaultCode {
         Self::Operator,
         Self::Internal,
         Self::HostStall,
+        Self::JoinRefused,
     ];
 
     /// A stable `snake_case` name, for logs and configuration.
@@ -161,6 +166,7 @@ impl FaultCode {
             Self::Operator => "operator",
             Self::Internal => "internal",
             Self::HostStall => "host_stall",
+            Self::JoinRefused => "join_refused",
         }
     }
 }
@@ -214,6 +220,14 @@ pub enum ArmState {
     },
     /// The coordinated phase is complete; the arm rests at the end of its path.
     Finished,
+    /// An arm that joins a running group (`join = "any-time"`): admitted by the master, it is
+    /// catching its moving constraint (a joint-space approach that ends on it); it is coupled,
+    /// and `Running`, once there.
+    Joining,
+    /// Leaving the group (`armada command leave`): braking along its own path to a stop.
+    Leaving,
+    /// Left the group: stopped, its agent exits; the group goes on without it.
+    Left,
 }
 
 impl ArmState {
@@ -226,6 +240,9 @@ impl ArmState {
             Self::Holding { .. } => "holding",
             Self::Fault { .. } => "fault",
             Self::Finished => "finished",
+            Self::Joining => "joining",
+            Self::Leaving => "leaving",
+            Self::Left => "left",
         }
     }
 }
@@ -272,6 +289,13 @@ pub enum Command {
         offset: [f64; 3],
         /// Duration of the push, s (> 0).
         duration: f64,
+    },
+    /// One arm leaves the running group (an open cell): it brakes along its own path to a
+    /// stop and its agent exits; the rest go on. An arm that others follow, or the master,
+    /// does not leave.
+    Leave {
+        /// The arm to leave.
+        arm: ArmId,
     },
 }
 
@@ -469,6 +493,75 @@ pub struct TargetRejected {
     pub reason: String,
 }
 
+/// Where one arm stands in an open cell's group (see [`Roster`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub enum Membership {
+    /// Not in the group (a `join = "any-time"` arm that has not joined, or has not been seen).
+    Absent,
+    /// Admitted, catching its constraint; not yet coupled.
+    Joining,
+    /// In the group: coupled, and a fault or loss of it holds everyone.
+    In,
+    /// Leaving: braking to a stop along its own path.
+    Leaving,
+    /// Left the group; its agent is gone or going.
+    Left,
+    /// Asked to join and refused (or failed while joining); the group went on without it.
+    Refused {
+        /// Why (free text, at most [`MAX_TEXT_BYTES`](crate::MAX_TEXT_BYTES)), naming the
+        /// mismatch or the check that failed.
+        reason: String,
+    },
+}
+
+impl Membership {
+    /// A stable lower-case name, without its fields.
+    pub const fn name(&self) -> &'static str {
+        match self {
+            Self::Absent => "absent",
+            Self::Joining => "joining",
+            Self::In => "in",
+            Self::Leaving => "leaving",
+            Self::Left => "left",
+            Self::Refused { .. } => "refused",
+        }
+    }
+}
+
+/// One arm's entry in a [`Roster`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct RosterEntry {
+    /// The arm.
+    pub arm: ArmId,
+    /// Where it stands.
+    pub membership: Membership,
+}
+
+/// The master's word on who is in the group (an open cell's arms join and leave while it
+/// runs), on `armada/<cell>/<master>/roster`: on every change and every
+/// [`STATUS_HEARTBEAT`](crate::key::STATUS_HEARTBEAT). Every arm of the cell has an entry,
+/// in cell order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct Roster {
+    /// The master.
+    pub arm: ArmId,
+    /// Sequence number, increasing by one per roster published.
+    pub seq: u64,
+    /// When it was published (and the group's phase then).
+    pub stamp: Stamp,
+    /// The group's start (phase time 0 of its time law), ns since the Unix epoch; 0 before
+    /// the start.
+    pub start_unix_nanos: u64,
+    /// Every arm of the cell, in cell order (at most [`MAX_ROSTER`]).
+    pub members: Vec<RosterEntry>,
+}
+
+/// Most entries a [`Roster`] carries.
+pub const MAX_ROSTER: usize = 64;
+
 /// The one-byte kind tag of a frame (the byte after the version in the header).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 #[repr(u8)]
@@ -491,11 +584,13 @@ pub enum MessageKind {
     Disturbance = 8,
     /// [`TargetRejected`], tag 9.
     TargetRejected = 9,
+    /// [`Roster`], tag 10.
+    Roster = 10,
 }
 
 impl MessageKind {
     /// Every kind, in tag order.
-    pub const ALL: [MessageKind; 9] = [
+    pub const ALL: [MessageKind; 10] = [
         Self::PoseSample,
         Self::JointSample,
         Self::ArmStatus,
@@ -505,6 +600,7 @@ impl MessageKind {
         Self::Target,
         Self::Disturbance,
         Self::TargetRejected,
+        Self::Roster,
     ];
 
     /// The kind's tag byte.
@@ -524,6 +620,7 @@ impl MessageKind {
             7 => Self::Target,
             8 => Self::Disturbance,
             9 => Self::TargetRejected,
+            10 => Self::Roster,
             _ => return None,
         })
     }
@@ -540,6 +637,7 @@ impl MessageKind {
             Self::Target => "Target",
             Self::Disturbance => "Disturbance",
             Self::TargetRejected => "TargetRejected",
+            Self::Roster => "Roster",
         }
     }
 }
@@ -573,6 +671,8 @@ pub enum Message {
     Disturbance(Disturbance),
     /// A live master refused a target.
     TargetRejected(TargetRejected),
+    /// Who is in the group.
+    Roster(Roster),
 }
 
 impl Message {
@@ -588,6 +688,7 @@ impl Message {
             Self::Target(_) => MessageKind::Target,
             Self::Disturbance(_) => MessageKind::Disturbance,
             Self::TargetRejected(_) => MessageKind::TargetRejected,
+            Self::Roster(_) => MessageKind::Roster,
         }
     }
 
@@ -603,6 +704,7 @@ impl Message {
             Self::Target(m) => Some(&m.arm),
             Self::Disturbance(m) => Some(&m.arm),
             Self::TargetRejected(m) => Some(&m.arm),
+            Self::Roster(m) => Some(&m.arm),
         }
     }
 }
@@ -611,7 +713,7 @@ mod sealed {
     pub trait Sealed {}
 }
 
-/// A message type that can be a frame's payload: one of the nine kinds.
+/// A message type that can be a frame's payload: one of the ten kinds.
 ///
 /// Used by the typed helpers [`decode_as`](crate::decode_as) and
 /// [`encode_body_into`](crate::encode_body_into). Sealed: only this crate's types implement it.
@@ -655,6 +757,7 @@ body!(SpeedRequest);
 body!(Target);
 body!(Disturbance);
 body!(TargetRejected);
+body!(Roster);
 
 const VELOCITY_FIELDS: [&str; 6] = [
     "velocity[0]",
@@ -738,7 +841,13 @@ impl Validate for ArmStatus {
     fn validate(&self) -> Result<(), ProtocolError> {
         self.stamp.validate()?;
         match &self.state {
-            ArmState::Idle | ArmState::Ready | ArmState::Running | ArmState::Finished => Ok(()),
+            ArmState::Idle
+            | ArmState::Ready
+            | ArmState::Running
+            | ArmState::Finished
+            | ArmState::Joining
+            | ArmState::Leaving
+            | ArmState::Left => Ok(()),
             ArmState::Holding { reason } | ArmState::Fault { reason, .. } => {
                 check_text(reason, "state.reason")
             }
@@ -770,7 +879,9 @@ impl Validate for GroupCommand {
                 }
                 Ok(())
             }
-            Command::Start { .. } | Command::Resume | Command::Shutdown => Ok(()),
+            Command::Start { .. } | Command::Resume | Command::Shutdown | Command::Leave { .. } => {
+                Ok(())
+            }
         }
     }
 }
@@ -825,6 +936,24 @@ impl Validate for TargetRejected {
     }
 }
 
+impl Validate for Roster {
+    fn validate(&self) -> Result<(), ProtocolError> {
+        self.stamp.validate()?;
+        if self.members.len() > MAX_ROSTER {
+            return Err(ProtocolError::RosterLength {
+                len: self.members.len(),
+                max: MAX_ROSTER,
+            });
+        }
+        for m in &self.members {
+            if let Membership::Refused { reason } = &m.membership {
+                check_text(reason, "members.membership.reason")?;
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Validate for Message {
     fn validate(&self) -> Result<(), ProtocolError> {
         match self {
@@ -837,6 +966,7 @@ impl Validate for Message {
             Self::Target(m) => m.validate(),
             Self::Disturbance(m) => m.validate(),
             Self::TargetRejected(m) => m.validate(),
+            Self::Roster(m) => m.validate(),
         }
     }
 }
@@ -863,7 +993,7 @@ mod tests {
             assert_eq!(MessageKind::from_tag(kind.tag()), Some(kind));
         }
         assert_eq!(MessageKind::from_tag(0), None);
-        assert_eq!(MessageKind::from_tag(10), None);
+        assert_eq!(MessageKind::from_tag(11), None);
     }
 
     #[test]

@@ -101,7 +101,7 @@ fn versions_0_and_2_are_unsupported_and_the_error_says_what_is() {
 
 #[test]
 fn unknown_kinds_are_rejected() {
-    for tag in [0u8, 10, 0x80, 0xFF] {
+    for tag in [0u8, 11, 0x80, 0xFF] {
         let mut frame = pose_frame();
         frame[6] = tag;
         assert_eq!(

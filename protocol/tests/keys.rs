@@ -115,6 +115,7 @@ fn each_stream_names_its_message_kind() {
             Some(MessageKind::Target),
             Some(MessageKind::Disturbance),
             Some(MessageKind::TargetRejected),
+            Some(MessageKind::Roster),
         ]
     );
     for k in [
@@ -123,6 +124,7 @@ fn each_stream_names_its_message_kind() {
         "armada/carry/_group/resume",
         "armada/carry/_group/shutdown",
         "armada/carry/_group/disturb",
+        "armada/carry/_group/leave",
     ] {
         let group = key::parse(k).unwrap();
         assert_eq!(group.message_kind(), Some(MessageKind::GroupCommand), "{k}");
@@ -153,6 +155,8 @@ fn qos_is_real_time_for_samples_and_reliable_for_everything_else() {
         assert_eq!(q.reliability, Reliability::Reliable, "{s}");
         assert_eq!(q.congestion, Congestion::Block, "{s}");
     }
+    assert_eq!(Stream::Roster.qos(), Some(Qos::HEARTBEAT));
+    assert_eq!(Qos::HEARTBEAT.congestion, Congestion::Drop);
     assert_eq!(Stream::Alive.qos(), None);
     let cmd = key::parse(&key::group(&cell(), &GroupTopic::Resume))
         .unwrap()

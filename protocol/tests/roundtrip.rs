@@ -2,8 +2,8 @@
 
 use armada_protocol::{
     ArmStatus, Calibration, Disturbance, GroupCommand, JointSample, Message, MessageBody,
-    PoseSample, SpeedRequest, Target, TargetRejected, decode, decode_as, decode_header, encode,
-    encode_body_into, encode_into, fixtures,
+    PoseSample, Roster, SpeedRequest, Target, TargetRejected, decode, decode_as, decode_header,
+    encode, encode_body_into, encode_into, fixtures,
 };
 use proptest::prelude::*;
 
@@ -66,6 +66,11 @@ proptest! {
     #[test]
     fn target_rejected(m in strategies::target_rejected()) {
         check_round_trip::<TargetRejected>(m)?;
+    }
+
+    #[test]
+    fn roster(m in strategies::roster()) {
+        check_round_trip::<Roster>(m)?;
     }
 
     #[test]

@@ -2,8 +2,8 @@
 
 use armada_protocol::{
     ArmId, ArmState, ArmStatus, Calibration, CellName, Command, Disturbance, DisturbanceState,
-    FaultCode, GroupCommand, JointSample, MAX_JOINTS, Message, Pose, PoseSample, PoseSource,
-    SpeedRequest, Stamp, Stream, Target, TargetRejected,
+    FaultCode, GroupCommand, JointSample, MAX_JOINTS, Membership, Message, Pose, PoseSample,
+    PoseSource, Roster, RosterEntry, SpeedRequest, Stamp, Stream, Target, TargetRejected,
 };
 use proptest::prelude::*;
 
@@ -125,6 +125,9 @@ pub fn arm_state() -> impl Strategy<Value = ArmState> {
         text().prop_map(|reason| ArmState::Holding { reason }),
         (fault_code(), text()).prop_map(|(code, reason)| ArmState::Fault { code, reason }),
         Just(ArmState::Finished),
+        Just(ArmState::Joining),
+        Just(ArmState::Leaving),
+        Just(ArmState::Left),
     ]
 }
 
@@ -152,6 +155,7 @@ pub fn group_command() -> impl Strategy<Value = GroupCommand> {
                 duration
             }
         ),
+        arm_id().prop_map(|arm| Command::Leave { arm }),
     ];
     (any::<u64>(), text(), command).prop_map(|(seq, issuer, command)| GroupCommand {
         seq,
@@ -246,6 +250,38 @@ pub fn target_rejected() -> impl Strategy<Value = TargetRejected> {
     )
 }
 
+/// Any membership of a roster entry.
+pub fn membership() -> impl Strategy<Value = Membership> {
+    prop_oneof![
+        Just(Membership::Absent),
+        Just(Membership::Joining),
+        Just(Membership::In),
+        Just(Membership::Leaving),
+        Just(Membership::Left),
+        text().prop_map(|reason| Membership::Refused { reason }),
+    ]
+}
+
+/// Any valid roster.
+pub fn roster() -> impl Strategy<Value = Roster> {
+    let entry =
+        (arm_id(), membership()).prop_map(|(arm, membership)| RosterEntry { arm, membership });
+    (
+        arm_id(),
+        any::<u64>(),
+        stamp(),
+        any::<u64>(),
+        prop::collection::vec(entry, 0..8),
+    )
+        .prop_map(|(arm, seq, stamp, start_unix_nanos, members)| Roster {
+            arm,
+            seq,
+            stamp,
+            start_unix_nanos,
+            members,
+        })
+}
+
 /// Any valid message of any kind.
 pub fn message() -> impl Strategy<Value = Message> {
     prop_oneof![
@@ -258,5 +294,6 @@ pub fn message() -> impl Strategy<Value = Message> {
         target().prop_map(Message::from),
         disturbance().prop_map(Message::from),
         target_rejected().prop_map(Message::from),
+        roster().prop_map(Message::from),
     ]
 }

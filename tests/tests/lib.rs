@@ -15,6 +15,7 @@ mod launch;
 mod live;
 mod mixed;
 mod netns;
+mod open_cell;
 mod rtde;
 mod seam;
 mod security;

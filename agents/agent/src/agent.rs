@@ -174,7 +174,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         &calibration,
     )?;
     let expected = (0..n)
-        .map(|i| calibration_of(&cell, i, 0.0).map(|c| c.hash))
+        .map(|i| calibration_of(&cell, i, 0.0))
         .collect::<Result<Vec<_>, _>>()?;
 
     let mut role = match &cell.arms[me].role {
@@ -254,6 +254,14 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         solved_in_a_row: 0,
         alive: vec![false; n],
         statuses: vec![None; n],
+        members: cell
+            .arms
+            .iter()
+            .map(|a| match a.join {
+                armada_motion::Join::Start => armada_protocol::Membership::In,
+                armada_motion::Join::AnyTime => armada_protocol::Membership::Absent,
+            })
+            .collect(),
         stats: Stats::default(),
         bad: bad.clone(),
         ticks: 0,
@@ -281,6 +289,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         first_hold_at: None,
         stalls: crate::ctx::Stalls::default(),
         stalled_on_purpose: false,
+        late_expected_until: 0,
         cell,
     };
     ctx.out.calibration(&calibration);
@@ -294,6 +303,11 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         ctx.raise_fault(f);
     } else {
         match ctx.driver.connect(cfg.start_timeout) {
+            // An arm that joins a running group catches its constraint from where it stands.
+            Ok(state) if ctx.arm().join == armada_motion::Join::AnyTime => {
+                ctx.prev_q.clone_from(&state.positions);
+                ctx.prev_prev_q.clone_from(&state.positions);
+            }
             Ok(state) => {
                 let home = ctx.arm().home.clone();
                 match Homing::plan(ctx.arm().chain(), &state.positions, &home) {

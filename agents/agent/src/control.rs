@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use armada_protocol::{ArmState, Command, FaultCode, GroupCommand};
+use armada_protocol::{ArmState, Command, FaultCode, GroupCommand, Membership, Roster};
 
 use armada_motion::OnStall;
 
@@ -97,7 +97,9 @@ fn on_event(ctx: &mut Ctx, role: &mut Role, ev: Event) {
             let Some(i) = ctx.index_of(s.arm.as_str()) else {
                 return;
             };
+            // A fault of an arm not in the group (joining, leaving, refused) holds nobody.
             if i != ctx.me
+                && ctx.in_group(i)
                 && let ArmState::Fault { code, reason } = &s.state
             {
                 let why = format!("arm {} faulted ({}): {reason}", s.arm, code.as_str());
@@ -132,13 +134,119 @@ fn on_event(ctx: &mut Ctx, role: &mut Role, ev: Event) {
                 c.on_report(i, &d);
             }
         }
+        Event::Roster(r) => on_roster(ctx, role, &r),
         Event::Calibration(c) => {
             if let (Role::Master(m), Some(i)) = (&mut *role, ctx.index_of(c.arm.as_str())) {
-                m.on_calibration(i, c.hash);
+                m.on_calibration(i, c);
             }
         }
     }
     role.brake_pending(ctx);
+}
+
+/// The master's roster: who is in the group. This arm takes the others' entries as they are;
+/// its own tells it that it was admitted (with the group's start, it begins to catch its
+/// constraint) or refused (it faults `join_refused`, holding nobody).
+fn on_roster(ctx: &mut Ctx, role: &mut Role, r: &Roster) {
+    if r.arm != ctx.cell.arms[ctx.cell.master].id || matches!(role, Role::Master(_)) {
+        ctx.bad.fetch_add(1, Ordering::Relaxed);
+        return;
+    }
+    for e in &r.members {
+        let Some(i) = ctx.index_of(e.arm.as_str()) else {
+            continue;
+        };
+        if i != ctx.me {
+            ctx.members[i] = e.membership.clone();
+            continue;
+        }
+        match (&ctx.members[i], &e.membership) {
+            (Membership::Absent, Membership::Joining) if r.start_unix_nanos > 0 => {
+                ctx.members[i] = Membership::Joining;
+                ctx.group.set_joining(true);
+                ctx.start_at = Some(r.start_unix_nanos);
+                tracing::info!(
+                    start = r.start_unix_nanos,
+                    "admitted: catching the constraint"
+                );
+                ctx.publish_status(true);
+            }
+            (Membership::Absent | Membership::Joining, Membership::Refused { reason }) => {
+                ctx.members[i] = e.membership.clone();
+                ctx.raise(
+                    FaultCode::JoinRefused,
+                    format!("the master refused it: {reason}"),
+                );
+                role.brake_pending(ctx);
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Why arm `i` may not leave the group now (`None`: it may): the master, an arm that others
+/// in (or joining) the group follow, or one not in it cannot.
+pub(crate) fn leave_refusal(ctx: &Ctx, i: usize) -> Option<String> {
+    let arm = &ctx.cell.arms[i];
+    if arm.is_master() {
+        return Some(format!(
+            "arm {} is the master: the group cannot go on without it",
+            arm.id
+        ));
+    }
+    let followers: Vec<&str> = ctx
+        .cell
+        .arms
+        .iter()
+        .enumerate()
+        .filter(|(j, a)| {
+            matches!(&a.role, armada_motion::Role::Slave { leader, .. } if *leader == i)
+                && matches!(ctx.members[*j], Membership::In | Membership::Joining)
+        })
+        .map(|(_, a)| a.id.as_str())
+        .collect();
+    if !followers.is_empty() {
+        return Some(format!(
+            "arm {} is followed by {}: they must leave first",
+            arm.id,
+            followers.join(", ")
+        ));
+    }
+    if !ctx.in_group(i) {
+        return Some(format!(
+            "arm {} is not in the group ({})",
+            arm.id,
+            ctx.members[i].name()
+        ));
+    }
+    None
+}
+
+/// An operator asks arm `arm` to leave: every agent marks it leaving (its going then holds
+/// nobody); the arm itself brakes along its own path to a stop.
+fn on_leave(ctx: &mut Ctx, role: &mut Role, arm: &str) {
+    let Some(i) = ctx.index_of(arm) else {
+        return;
+    };
+    if let Some(why) = leave_refusal(ctx, i) {
+        tracing::warn!(arm, %why, "leave refused");
+        return;
+    }
+    if i != ctx.me {
+        ctx.members[i] = Membership::Leaving;
+        if let Role::Master(m) = role {
+            m.roster_changed();
+        }
+        return;
+    }
+    if let Role::Follower(f) = role
+        && ctx.group.begin_leaving()
+    {
+        ctx.members[i] = Membership::Leaving;
+        tracing::info!("leaving the group: braking to a stop along its own path");
+        f.brake(ctx, true);
+        ctx.publish_status(true);
+    }
 }
 
 /// An arm's liveliness token came or went; one that goes during the run stops the group.
@@ -147,6 +255,15 @@ fn on_alive(ctx: &mut Ctx, role: &mut Role, arm: &str, up: bool) {
         return;
     };
     ctx.alive[i] = up;
+    if !ctx.in_group(i) {
+        // Joining, leaving, left or absent: its coming and going holds nobody.
+        if let Role::Master(m) = role
+            && ctx.start_at.is_some()
+        {
+            m.on_member_alive(ctx, i, up);
+        }
+        return;
+    }
     if up || ctx.start_at.is_none() || *ctx.group.mode() == Mode::Finished {
         return;
     }
@@ -174,6 +291,13 @@ fn on_command(ctx: &mut Ctx, role: &mut Role, c: GroupCommand) {
             }
         }
         Command::Hold { reason } => {
+            if ctx.issuer_outside(&c.issuer) {
+                tracing::debug!(
+                    issuer = c.issuer,
+                    "a hold from an arm not in the group: ignored"
+                );
+                return;
+            }
             if ctx.start_at.is_some() {
                 let local = role.leader_lost(ctx);
                 ctx.hold(&c.issuer, reason, local);
@@ -200,6 +324,7 @@ fn on_command(ctx: &mut Ctx, role: &mut Role, c: GroupCommand) {
             }
             ctx.shutdown = true;
         }
+        Command::Leave { arm } => on_leave(ctx, role, arm.as_str()),
         Command::Disturb {
             arm,
             offset,
@@ -289,6 +414,9 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
 /// moves is a host stall, counted, and a `host_stall` fault when the cell says `hold`.
 fn on_stall(ctx: &mut Ctx, role: &mut Role, late_ns: u64, w: u64) {
     let limit = u64::from(ctx.deadline) * ctx.period_ns;
+    if w.saturating_sub(ctx.lead_ns) <= ctx.late_expected_until {
+        return;
+    }
     let moving = ctx.start_at.is_some_and(|s| w >= s) && ctx.group.running();
     if !moving || !ctx.stalls.begins(late_ns, limit) {
         return;
@@ -331,7 +459,9 @@ fn not_ready(ctx: &Ctx) -> Vec<String> {
         .arms
         .iter()
         .zip(&ctx.statuses)
-        .filter(|(_, s)| !matches!(s, Some(ArmState::Ready)))
+        .filter(|(a, s)| {
+            a.join == armada_motion::Join::Start && !matches!(s, Some(ArmState::Ready))
+        })
         .map(|(a, s)| match s {
             Some(ArmState::Fault { code, reason }) => {
                 format!("{} ({}: {reason})", a.id, code.as_str())
@@ -456,10 +586,12 @@ pub(crate) fn run(
             next += skipped * period_ns;
         }
 
-        if ctx.start_at.is_none()
-            && let Role::Master(m) = role
-        {
-            m.try_start(ctx, session);
+        if let Role::Master(m) = role {
+            if ctx.start_at.is_none() {
+                m.try_start(ctx, session);
+            } else {
+                m.open_cell(ctx, session);
+            }
             role.brake_pending(ctx);
         }
         // Bounded waiting: no start in time, or nobody shuts us down after the end.
@@ -467,11 +599,19 @@ pub(crate) fn run(
             && ctx.group.fault().is_none()
             && launched.elapsed() > settings.start_timeout
         {
-            let reason = format!(
-                "no start within {:.0} s; not ready: {}",
-                settings.start_timeout.as_secs_f64(),
-                not_ready(ctx).join(", ")
-            );
+            let reason = if ctx.arm().join == armada_motion::Join::AnyTime {
+                format!(
+                    "not admitted into the running group within {:.0} s (is its master running, \
+                     and in reach?)",
+                    settings.start_timeout.as_secs_f64()
+                )
+            } else {
+                format!(
+                    "no start within {:.0} s; not ready: {}",
+                    settings.start_timeout.as_secs_f64(),
+                    not_ready(ctx).join(", ")
+                )
+            };
             ctx.raise(FaultCode::LostPeer, reason);
             role.brake_pending(ctx);
         }

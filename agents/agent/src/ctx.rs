@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use armada_motion::plan::{Setup, tip_target};
 use armada_motion::{Arm, Cell, Preflight};
-use armada_protocol::{ArmId, ArmState, CellName, Command, FaultCode};
+use armada_protocol::{ArmId, ArmState, CellName, Command, FaultCode, Membership};
 use nalgebra::Isometry3;
 
 use crate::drivers::ArmDriver;
@@ -101,6 +101,9 @@ pub(crate) struct Ctx {
     pub alive: Vec<bool>,
     /// Each arm's latest status, by index.
     pub statuses: Vec<Option<ArmState>>,
+    /// Where each arm stands in the group, by index: the arms that join at the start are in
+    /// it from the first; the others as the master's roster says (the master decides).
+    pub members: Vec<Membership>,
     /// Run statistics.
     pub stats: Stats,
     /// Packets that failed to decode or validate.
@@ -161,6 +164,9 @@ pub(crate) struct Ctx {
     pub stalls: Stalls,
     /// Fault injection: the one stall asked for has happened.
     pub stalled_on_purpose: bool,
+    /// The ticks due up to this time (ns since the epoch) ran late on this agent's own work,
+    /// not its host's: a joiner planning its catch (while it stands). Not host stalls.
+    pub late_expected_until: u64,
 }
 
 /// Host stalls an agent saw: its own ticks that ran `deadline` periods late or more.
@@ -290,9 +296,28 @@ impl Ctx {
         self.cell.index_of(id)
     }
 
-    /// Sends `command` to the whole group.
+    /// Sends `command` to the whole group. An arm not in the group (joining, leaving) holds
+    /// nobody: its holds are not sent.
     pub fn command_group(&mut self, command: Command) {
+        if matches!(command, Command::Hold { .. }) && !self.in_group(self.me) {
+            tracing::warn!(
+                membership = self.members[self.me].name(),
+                "not in the group: its hold is not sent"
+            );
+            return;
+        }
         self.out.command(self.id.as_str(), command);
+    }
+
+    /// Whether arm `i` is in the group: its fault, or its loss, holds everyone.
+    pub fn in_group(&self, i: usize) -> bool {
+        matches!(self.members.get(i), Some(Membership::In))
+    }
+
+    /// Whether the issuer of a command is an arm of the cell that is not in the group (its
+    /// holds are not followed).
+    pub fn issuer_outside(&self, issuer: &str) -> bool {
+        self.index_of(issuer).is_some_and(|i| !self.in_group(i))
     }
 
     /// This arm faults: it holds, tells the group why, and asks everyone to hold. An arm that
@@ -347,6 +372,17 @@ impl Ctx {
     /// IK for a TCP target (shifted by a `comply` displacement) near the previous command,
     /// unchecked against the limits of a step.
     pub fn ik(&mut self, tcp: &Isometry3<f64>, t: f64) -> Result<Vec<f64>, Fault> {
+        self.ik_near(tcp, t, None)
+    }
+
+    /// [`Ctx::ik`] near `seed` instead of the previous command, if given (a joiner solves its
+    /// derived path near that path's last joints while its command carries the catch's offset).
+    pub fn ik_near(
+        &mut self,
+        tcp: &Isometry3<f64>,
+        t: f64,
+        seed: Option<&[f64]>,
+    ) -> Result<Vec<f64>, Fault> {
         // `comply`: the target moves with the displaced arm.
         let shifted;
         let tcp = match &self.comply {
@@ -358,7 +394,7 @@ impl Ctx {
         };
         let arm = &self.cell.arms[self.me];
         arm.solver
-            .solve_near(&tip_target(arm, tcp), &self.prev_q, None)
+            .solve_near(&tip_target(arm, tcp), seed.unwrap_or(&self.prev_q), None)
             .map_err(|e| {
                 let code = match e {
                     armada_kinematics::KinematicsError::JointLimit { .. } => FaultCode::JointLimit,

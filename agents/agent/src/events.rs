@@ -10,7 +10,7 @@ use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 
 use armada_protocol::{
-    ArmStatus, Calibration, Disturbance, GroupCommand, PoseSample, SpeedRequest, Target,
+    ArmStatus, Calibration, Disturbance, GroupCommand, PoseSample, Roster, SpeedRequest, Target,
 };
 
 /// Something a Zenoh callback hands to the control loop (receive times in ns since the epoch).
@@ -34,6 +34,8 @@ pub(crate) enum Event {
     Disturbance(Disturbance),
     /// A target for this live master, or why one did not decode.
     Target(Result<Target, String>),
+    /// The master's roster (who is in the group).
+    Roster(Roster),
 }
 
 /// Most leader samples a quiet hand-over holds between two control periods (four seconds of

@@ -29,6 +29,10 @@ pub(crate) enum Mode {
     },
     /// The coordinated phase is over.
     Finished,
+    /// Leaving the group (an open cell): braking to a stop along its own path.
+    Leaving,
+    /// Left the group: stopped; the agent exits and the group goes on.
+    Left,
 }
 
 /// A fault of this arm.
@@ -62,6 +66,8 @@ pub(crate) struct HoldStart {
 pub(crate) struct GroupState {
     mode: Mode,
     fault: Option<Fault>,
+    /// Admitted into a running group and catching its constraint (not yet coupled).
+    joining: bool,
 }
 
 impl GroupState {
@@ -70,6 +76,7 @@ impl GroupState {
         GroupState {
             mode: Mode::Waiting,
             fault: None,
+            joining: false,
         }
     }
 
@@ -88,9 +95,46 @@ impl GroupState {
         self.mode == Mode::Running
     }
 
-    /// Holding or finished: nothing more happens unless a resume comes.
+    /// Holding, finished or left: nothing more happens unless a resume comes.
     pub fn settled(&self) -> bool {
-        self.fault.is_some() || matches!(self.mode, Mode::Finished | Mode::Holding { .. })
+        self.fault.is_some()
+            || matches!(
+                self.mode,
+                Mode::Finished | Mode::Holding { .. } | Mode::Left
+            )
+    }
+
+    /// Whether this arm is catching its constraint after being admitted (open cells).
+    pub fn joining(&self) -> bool {
+        self.joining
+    }
+
+    /// Admitted (`true`) or coupled (`false`): while joining, running is reported as
+    /// [`ArmState::Joining`].
+    pub fn set_joining(&mut self, joining: bool) {
+        self.joining = joining;
+    }
+
+    /// An operator asked this arm to leave: it may while it runs coupled (not holding,
+    /// joining, faulted or done). Returns whether it now leaves.
+    pub fn begin_leaving(&mut self) -> bool {
+        if self.mode == Mode::Running && !self.joining && self.fault.is_none() {
+            self.mode = Mode::Leaving;
+            return true;
+        }
+        false
+    }
+
+    /// Whether it is braking to leave.
+    pub fn leaving(&self) -> bool {
+        self.mode == Mode::Leaving
+    }
+
+    /// It stopped: it has left the group.
+    pub fn left(&mut self) {
+        if self.mode == Mode::Leaving {
+            self.mode = Mode::Left;
+        }
     }
 
     /// The motion began (the first period at or after the start).
@@ -127,7 +171,7 @@ impl GroupState {
     /// run, a local hold already braking, or a group hold asked again.
     pub fn hold(&mut self, by: &str, reason: String, local: bool) -> Option<HoldStart> {
         match &self.mode {
-            Mode::Finished => return None,
+            Mode::Finished | Mode::Leaving | Mode::Left => return None,
             Mode::Holding { local: true, .. } => return None,
             Mode::Holding { local: false, .. } if !local => return None,
             _ => {}
@@ -161,11 +205,14 @@ impl GroupState {
         match &self.mode {
             Mode::Waiting if ready => ArmState::Ready,
             Mode::Waiting => ArmState::Idle,
+            Mode::Running if self.joining => ArmState::Joining,
             Mode::Running => ArmState::Running,
             Mode::Holding { reason, .. } => ArmState::Holding {
                 reason: reason.clone(),
             },
             Mode::Finished => ArmState::Finished,
+            Mode::Leaving => ArmState::Leaving,
+            Mode::Left => ArmState::Left,
         }
     }
 
@@ -179,6 +226,7 @@ impl GroupState {
         }
         match &self.mode {
             Mode::Finished => Outcome::Finished,
+            Mode::Left => Outcome::Left,
             Mode::Holding { by, reason, .. } => Outcome::Held {
                 by: by.clone(),
                 reason: reason.clone(),
@@ -190,6 +238,21 @@ impl GroupState {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn leaving_brakes_then_left_is_final_and_ignores_holds() {
+        let mut g = GroupState::new();
+        g.begin_running();
+        assert!(g.begin_leaving());
+        assert_eq!(g.state(true), ArmState::Leaving);
+        assert_eq!(g.hold("r1", "a peer faulted".into(), false), None);
+        assert!(!g.settled());
+        g.left();
+        assert_eq!(g.state(true), ArmState::Left);
+        assert!(g.settled());
+        assert_eq!(g.outcome(), Outcome::Left);
+        assert!(!g.begin_leaving());
+    }
+
     use super::*;
 
     #[test]
@@ -234,6 +297,13 @@ mod tests {
     fn resume_runs_again_and_finish_is_final() {
         let mut g = GroupState::new();
         assert_eq!(g.state(true), ArmState::Ready);
+        g.set_joining(true);
+        g.begin_running();
+        assert_eq!(g.state(true), ArmState::Joining);
+        assert!(!g.begin_leaving(), "a joining arm cannot leave");
+        g.set_joining(false);
+        assert_eq!(g.state(true), ArmState::Running);
+        let mut g = GroupState::new();
         assert_eq!(g.state(false), ArmState::Idle);
         g.begin_running();
         g.hold("armada-command", "pause".into(), false);

@@ -45,6 +45,7 @@ mod error;
 mod events;
 mod faults;
 mod homing;
+mod join;
 mod monitor;
 mod report;
 mod role;

@@ -18,6 +18,9 @@ pub enum Outcome {
         /// Why.
         reason: String,
     },
+    /// This arm left the running group on an operator's `leave` (an open cell): it braked to a
+    /// stop and exited while the others went on.
+    Left,
     /// This arm faulted (its own fault, with its class).
     Faulted {
         /// Fault class.

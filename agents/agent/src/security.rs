@@ -12,7 +12,7 @@
 //! | arm `<arm>` only | `put`, `reply`, declare queryables and liveliness tokens | `armada/<cell>/<arm>/**` |
 //! | every member, each on its own key | `put` a hold | `armada/<cell>/_group/hold/<identity>` |
 //! | the master only | `put` the start | `armada/<cell>/_group/start` |
-//! | operators only (`_launcher`, `_operator-<name>`) | `put` resume, shutdown, disturb, a live master's targets | `armada/<cell>/_group/{resume,shutdown,disturb}`, `armada/<cell>/<master>/target` |
+//! | operators only (`_launcher`, `_operator-<name>`) | `put` resume, shutdown, disturb, leave, a live master's targets | `armada/<cell>/_group/{resume,shutdown,disturb,leave}`, `armada/<cell>/<master>/target` |
 //!
 //! and every process sends anything on `armada/<cell>/**` to any of them (the egress rule).
 //! Everything else is denied, including any traffic from a session that matches no subject (a
@@ -188,6 +188,7 @@ impl SessionSecurity {
                     group(&GroupTopic::Resume),
                     group(&GroupTopic::Shutdown),
                     group(&GroupTopic::Disturb),
+                    group(&GroupTopic::Leave),
                     // A live master's targets (`armada target`, an operator's client).
                     format!("armada/{cell}/{}/target", self.master),
                 ],

@@ -35,6 +35,8 @@ pub(crate) struct Out {
     /// `_group/hold/<this arm>`.
     hold: Publisher,
     calibration: Publisher,
+    /// `roster` (only the master's puts pass a secured cell's access control: it is its key).
+    roster: Publisher,
     buf: Vec<u8>,
     pose: PoseSample,
     joint: JointSample,
@@ -117,6 +119,7 @@ impl Out {
                 key::arm(cell, id, Stream::Calibration),
                 Qos::CONFIG,
             )?,
+            roster: declare(session, key::arm(cell, id, Stream::Roster), Qos::HEARTBEAT)?,
             buf: Vec::with_capacity(512),
             pose: PoseSample {
                 arm: id.clone(),
@@ -314,6 +317,11 @@ impl Out {
     /// Publishes this arm's calibration.
     pub fn calibration(&mut self, c: &armada_protocol::Calibration) {
         Self::put(&self.calibration, &mut self.buf, c, &mut self.unencodable);
+    }
+
+    /// Publishes the group's roster (the master).
+    pub fn roster(&mut self, r: &armada_protocol::Roster) {
+        Self::put(&self.roster, &mut self.buf, r, &mut self.unencodable);
     }
 }
 
@@ -522,6 +530,16 @@ pub(crate) fn subscribe(
             _ => None,
         },
     )?);
+    if !cell.arms[me].is_master() {
+        subs.push(sub(
+            key::arm(cell_name, &cell.arms[cell.master].id, Stream::Roster),
+            wake.clone(),
+            |m, _| match m {
+                Message::Roster(r) => Some(Event::Roster(r)),
+                _ => None,
+            },
+        )?);
+    }
     subs.push(sub(
         key::all_arms(cell_name, Stream::Calibration),
         wake.clone(),

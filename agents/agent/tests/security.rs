@@ -146,6 +146,7 @@ fn a_secured_session_gets_mutual_tls_and_the_cells_access_control() {
             "armada/turn-pair/_group/resume",
             "armada/turn-pair/_group/shutdown",
             "armada/turn-pair/_group/disturb",
+            "armada/turn-pair/_group/leave",
             "armada/turn-pair/m/target"
         ])
     );

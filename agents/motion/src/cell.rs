@@ -89,6 +89,7 @@ struct ArmFile {
     track: Option<Track>,
     machine: Option<Spanned<String>>,
     driver: Option<Spanned<DriverFile>>,
+    join: Option<Spanned<Join>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -107,6 +108,20 @@ pub enum Track {
     Planned,
     /// The leader's measured pose: follows disturbances of the leader.
     Measured,
+}
+
+/// When an arm joins its group (cell key `join`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+pub enum Join {
+    /// At the start (default): the master starts once it is ready.
+    #[default]
+    #[serde(rename = "start")]
+    Start,
+    /// At any time (an open cell): the master starts without it; when its agent starts later
+    /// the master admits it (its calibration must match the master's copy), it catches its
+    /// moving constraint and couples. It may leave again (`armada command leave`).
+    #[serde(rename = "any-time")]
+    AnyTime,
 }
 
 /// What an arm does in the group.
@@ -160,6 +175,8 @@ pub struct Arm {
     pub machine: Option<String>,
     /// What moves the arm (its `driver` table; the simulated servo when absent).
     pub driver: DriverSpec,
+    /// When it joins the group (key `join`).
+    pub join: Join,
     /// 1-based line of the arm's table in the cell file.
     pub line: usize,
 }
@@ -381,6 +398,41 @@ impl Resolver<'_> {
 
     fn line(&self, offset: usize) -> usize {
         line_col(self.text, offset).0
+    }
+
+    /// `join = "any-time"`: not the master (the group starts with it), and no arm that joins
+    /// at the start follows one (its leader would not be there).
+    fn check_joins(&self, arms: &[Arm]) -> Result<(), MotionError> {
+        let invalid = |a: &Arm, detail: String| MotionError::CellInvalid {
+            file: self.path.to_path_buf(),
+            line: Some(a.line),
+            key: format!("arm \"{}\".join", a.id),
+            detail,
+        };
+        for a in arms {
+            match (&a.role, a.join) {
+                (Role::Master { .. }, Join::AnyTime) => {
+                    return Err(invalid(
+                        a,
+                        "the master cannot join at any time: the group starts with it".into(),
+                    ));
+                }
+                (Role::Slave { leader, .. }, Join::Start)
+                    if arms[*leader].join == Join::AnyTime =>
+                {
+                    return Err(invalid(
+                        a,
+                        format!(
+                            "it joins at the start but follows `{}`, which joins at any time; \
+                             give it `join = \"any-time\"` too",
+                            arms[*leader].id
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
     }
 
     fn err(
@@ -654,6 +706,25 @@ impl Resolver<'_> {
                 })?,
                 None => DriverSpec::default(),
             };
+            if let (DriverSpec::Sim(sim), Some(d)) = (&driver, &a.driver)
+                && let Some(start) = &sim.start
+            {
+                let at = Some(d.span().start);
+                if start.len() != dof {
+                    return Err(self.err(
+                        at,
+                        key("driver.start"),
+                        format!(
+                            "{} has {dof} joints, `start` has {}",
+                            urdf.display(),
+                            start.len()
+                        ),
+                    ));
+                }
+                if let Err(e) = solver.chain().check_limits(start, 1e-9) {
+                    return Err(self.err(at, key("driver.start"), e.to_string()));
+                }
+            }
 
             if let Some(l) = &a.live
                 && !matches!(
@@ -775,6 +846,7 @@ impl Resolver<'_> {
                 role,
                 machine,
                 driver,
+                join: a.join.as_ref().map_or(Join::Start, |j| *j.get_ref()),
                 line: self.line(line_offset),
             });
         }
@@ -787,6 +859,7 @@ impl Resolver<'_> {
             ));
         };
         let order = self.topological_order(&arms, master)?;
+        self.check_joins(&arms)?;
         let security = self.security(file.security.as_ref(), name.as_str(), dir)?;
         let disturbance = self.disturbance(file.disturbance.as_ref())?;
         let real = arms

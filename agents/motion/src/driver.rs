@@ -4,6 +4,7 @@
 //!
 //! ```toml
 //! driver = { kind = "sim", bandwidth_hz = 25.0, damping = 1.0, delay = 0.001, noise = 1e-6, seed = 7 }
+//! driver = { kind = "sim", start = [0.5, 0.0, 0.0, 0.0, 0.5, 0.0] }   # the arm stands elsewhere
 //! driver = { kind = "egm", listen = "0.0.0.0:6511", timeout = 0.05, delay = 0.02, stop_hold = 0.2 }
 //! driver = { kind = "rtde", host = "192.168.0.10", rtde_port = 30004, script_port = 30002,
 //!            lookahead = 0.1, gain = 300, frequency = 500, delay = 0.05, timeout = 0.05 }
@@ -57,6 +58,10 @@ pub struct SimSpec {
     pub noise: f64,
     /// Seed of the noise generator (default 7).
     pub seed: u64,
+    /// Where the simulated arm stands when its agent starts, rad (default: its `home`): an arm
+    /// found elsewhere approaches its home before the start, or, joining a running group,
+    /// catches its constraint from there.
+    pub start: Option<Vec<f64>>,
 }
 
 impl Default for SimSpec {
@@ -67,6 +72,7 @@ impl Default for SimSpec {
             delay: 0.001,
             noise: 1e-6,
             seed: 7,
+            start: None,
         }
     }
 }
@@ -122,6 +128,7 @@ pub(crate) enum DriverFile {
         delay: Option<f64>,
         noise: Option<f64>,
         seed: Option<u64>,
+        start: Option<Vec<f64>>,
     },
     Egm {
         listen: String,
@@ -154,6 +161,7 @@ impl DriverFile {
                 delay,
                 noise,
                 seed,
+                start,
             } => {
                 let d = SimSpec::default();
                 DriverSpec::Sim(SimSpec {
@@ -162,6 +170,7 @@ impl DriverFile {
                     delay: non_negative("delay", delay.unwrap_or(d.delay))?,
                     noise: non_negative("noise", noise.unwrap_or(d.noise))?,
                     seed: seed.unwrap_or(d.seed),
+                    start: start.clone(),
                 })
             }
             DriverFile::Egm {

@@ -55,8 +55,8 @@ pub mod preflight;
 pub mod trajectory;
 
 pub use cell::{
-    Arm, Cell, DisturbanceSpec, LAUNCHER_IDENTITY, MAX_OPERATOR_NAME, OPERATOR_PREFIX, Obstacle,
-    OnStall, Reaction, Role, Security, Track, operator_identity,
+    Arm, Cell, DisturbanceSpec, Join, LAUNCHER_IDENTITY, MAX_OPERATOR_NAME, OPERATOR_PREFIX,
+    Obstacle, OnStall, Reaction, Role, Security, Track, operator_identity,
 };
 pub use clearance::PairClearance;
 pub use driver::{DriverSpec, EgmSpec, RtdeSpec, SimSpec};

@@ -390,7 +390,8 @@ fn driver_tables_parse_with_their_defaults() {
             damping: 1.0,
             delay: 0.001,
             noise: 1e-6,
-            seed: 7
+            seed: 7,
+            start: None,
         }
     );
 
@@ -408,7 +409,8 @@ fn driver_tables_parse_with_their_defaults() {
             damping: 0.7,
             delay: 0.0,
             noise: 0.0,
-            seed: 99
+            seed: 99,
+            start: None,
         })
     );
 

@@ -109,7 +109,7 @@ pub fn run(args: &AgentArgs) -> anyhow::Result<()> {
             "arm {} ended holding (asked by {by}): {reason}",
             report.arm
         )))),
-        Outcome::Finished | Outcome::Shutdown => Ok(()),
+        Outcome::Finished | Outcome::Shutdown | Outcome::Left => Ok(()),
     }
 }
 

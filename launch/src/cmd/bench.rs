@@ -371,6 +371,7 @@ fn outcome_name(o: &Outcome) -> &'static str {
         Outcome::Shutdown => "shutdown",
         Outcome::Faulted { .. } => "faulted",
         Outcome::Held { .. } => "held",
+        Outcome::Left => "left",
     }
 }
 

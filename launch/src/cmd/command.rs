@@ -24,6 +24,9 @@ pub enum Action {
     Resume,
     /// Every agent stops and exits (`Command::Shutdown`).
     Shutdown,
+    /// One arm (`--arm`) leaves the running group (`Command::Leave`): it brakes along its own
+    /// path to a stop and exits, the others go on. Not the master, nor an arm others follow.
+    Leave,
 }
 
 impl Action {
@@ -32,6 +35,7 @@ impl Action {
             Action::Hold => "hold",
             Action::Resume => "resume",
             Action::Shutdown => "shutdown",
+            Action::Leave => "leave",
         }
     }
 }
@@ -45,6 +49,9 @@ pub struct CommandArgs {
     /// The cell file (TOML) of the running group.
     #[arg(long, value_name = "CELL")]
     pub cell: PathBuf,
+    /// The arm a `leave` is for.
+    #[arg(long, value_name = "ID")]
+    pub arm: Option<String>,
     /// The reason a hold gives (shown in every arm's status).
     #[arg(
         long,
@@ -178,7 +185,43 @@ fn acted(l: &Log, arm: &str, action: Action, sent: u64) -> bool {
         Action::Hold => matches!(status_since(l, arm, sent), Some(ArmState::Holding { .. })),
         Action::Resume => matches!(status_since(l, arm, sent), Some(ArmState::Running)),
         Action::Shutdown => !l.alive.contains(arm),
+        Action::Leave => {
+            matches!(
+                status_since(l, arm, sent),
+                Some(ArmState::Leaving | ArmState::Left)
+            ) || !l.alive.contains(arm)
+        }
     }
+}
+
+/// Why `arm` cannot leave the group of `cell`, going by the cell and by who is in reach
+/// (`None`: it may ask): the master, or an arm that others in reach follow.
+fn leave_refusal(cell: &armada_motion::Cell, i: usize, alive: &[String]) -> Option<String> {
+    let arm = &cell.arms[i];
+    if arm.is_master() {
+        return Some(format!(
+            "arm {} is the master of cell {}: the group cannot go on without it (shut the cell \
+             down instead)",
+            arm.id, cell.name
+        ));
+    }
+    let followers: Vec<&str> = cell
+        .arms
+        .iter()
+        .filter(|a| {
+            matches!(&a.role, armada_motion::Role::Slave { leader, .. } if *leader == i)
+                && alive.iter().any(|x| x == a.id.as_str())
+        })
+        .map(|a| a.id.as_str())
+        .collect();
+    (!followers.is_empty()).then(|| {
+        format!(
+            "arm {} cannot leave: {} follow{} it (they must leave first)",
+            arm.id,
+            followers.join(", "),
+            if followers.len() == 1 { "s" } else { "" }
+        )
+    })
 }
 
 /// A state in words, with its reason if it has one.
@@ -202,9 +245,32 @@ pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
     // Statuses and liveliness are all it needs: no agent sends it its telemetry.
     let statuses = key::all_arms(&cell.name, Stream::Status);
     let monitor = Monitor::open_on(cell.name.as_str(), &options, &statuses)?;
-    let arms: Vec<String> = cell.arms.iter().map(|a| a.id.to_string()).collect();
     let name = args.action.name();
-    let reached = in_reach(&monitor, &arms, limit);
+    if args.action == Action::Leave {
+        return leave(args, &cell, &monitor, limit);
+    }
+    if args.arm.is_some() {
+        return Err(input(format!("--arm is for `leave`, not `{name}`")));
+    }
+    // The arms of the start are addressed; those that join at any time, when they are there.
+    let start: Vec<String> = cell
+        .arms
+        .iter()
+        .filter(|a| a.join == armada_motion::Join::Start)
+        .map(|a| a.id.to_string())
+        .collect();
+    let mut reached = in_reach(&monitor, &start, limit);
+    let mut arms = start;
+    for a in cell
+        .arms
+        .iter()
+        .filter(|a| a.join == armada_motion::Join::AnyTime)
+    {
+        if monitor.with_log(|l| l.alive.contains(a.id.as_str())) {
+            arms.push(a.id.to_string());
+            reached.push(a.id.to_string());
+        }
+    }
     if reached.is_empty() {
         for a in &arms {
             println!("{a}: not in reach");
@@ -223,6 +289,7 @@ pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
         },
         Action::Resume => Command::Resume,
         Action::Shutdown => Command::Shutdown,
+        Action::Leave => return Err(input("leave is sent by `leave`")),
     };
     let sent = unix_nanos();
     monitor
@@ -269,6 +336,59 @@ pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
         Err(not_acknowledged(
             &format!("{name} to cell {}", cell.name),
             &silent,
+            limit,
+        ))
+    }
+}
+
+/// `armada command leave --arm ID`: refused here, with the reason, when the arm is the master
+/// or others in reach follow it; otherwise sent, and acknowledged once the arm says it is
+/// leaving (or has left).
+fn leave(
+    args: &CommandArgs,
+    cell: &armada_motion::Cell,
+    monitor: &Monitor,
+    limit: Duration,
+) -> anyhow::Result<()> {
+    let Some(arm) = args.arm.as_deref() else {
+        return Err(input("leave needs --arm ID (the arm that leaves)"));
+    };
+    let i = arm_of(cell, &args.cell, arm)?;
+    let one = [arm.to_string()];
+    if in_reach(monitor, &one, limit).is_empty() {
+        println!("{arm}: not in reach");
+        return Err(not_acknowledged(
+            "leave not sent (check --connect)",
+            &one,
+            limit,
+        ));
+    }
+    let alive: Vec<String> = monitor.with_log(|l| l.alive.iter().cloned().collect());
+    if let Some(why) = leave_refusal(cell, i, &alive) {
+        return Err(input(why));
+    }
+    let sent = unix_nanos();
+    let id = armada_protocol::ArmId::new(arm.to_string())?;
+    monitor
+        .send(Command::Leave { arm: id })
+        .with_context(|| format!("sending leave to cell {}", cell.name))?;
+    let _ = monitor.wait_until(limit, "the arm acted", |l| {
+        acted(l, arm, Action::Leave, sent)
+    });
+    let (ok, words) = monitor.with_log(|l| {
+        let status = l.status(arm).map(|(_, s)| state_words(s));
+        (
+            acted(l, arm, Action::Leave, sent),
+            status.unwrap_or_else(|| "none seen".into()),
+        )
+    });
+    println!("leave sent to cell {}; {arm}: {words}", cell.name);
+    if ok {
+        Ok(())
+    } else {
+        Err(not_acknowledged(
+            &format!("leave of {arm} (is it in the group, and running?)"),
+            &one,
             limit,
         ))
     }

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use armada_agent::{Inbox, Monitor, SessionSecurity, ZenohOptions};
-use armada_motion::Cell;
-use armada_protocol::{ArmState, Command};
+use armada_motion::{Cell, Join};
+use armada_protocol::{ArmState, Command, Membership};
 use armada_supervisor::{Options, Supervisor, SupervisorError};
 
 use super::agent::zenoh_options;
@@ -103,7 +103,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                 let arms: Vec<String> = cell
                     .arms
                     .iter()
-                    .filter(|a| a.machine.as_deref() == Some(host))
+                    .filter(|a| a.machine.as_deref() == Some(host) && a.join == Join::Start)
                     .map(|a| a.id.to_string())
                     .collect();
                 if arms.is_empty() {
@@ -122,7 +122,7 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                 (arms, opts, m.agents.clone())
             }
             (None, None) => {
-                let arms = cell.arms.iter().map(|a| a.id.to_string()).collect();
+                let arms = arms_of(&cell);
                 (arms, zenoh_options(&args.zenoh), None)
             }
             _ => return Err(input("--host and --hosts go together")),
@@ -221,6 +221,14 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     let progress = Progress::new(duration, std::io::stderr().is_terminal());
     let master = cell.arms[cell.master].id.to_string();
     let mut started = false;
+    let mut last_members: Vec<Membership> = cell
+        .arms
+        .iter()
+        .map(|a| match a.join {
+            Join::Start => Membership::In,
+            Join::AnyTime => Membership::Absent,
+        })
+        .collect();
     // A live cell runs until it is shut down (its master follows targets for as long as they
     // come): no deadline; a planned one has three times its length and 90 s.
     let live = cell.is_live();
@@ -230,26 +238,52 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         if let Some((arm, status)) = agents.first_failure()? {
             break Some(format!("arm {arm} exited ({status})"));
         }
-        let ((done, fault, phase, worst, running), failed) = recorder.view(|r| {
+        let ((done, fault, phase, worst, running, members), failed) = recorder.view(|r| {
             let s = r.stats();
-            let running = cell
+            // The arms in the group (the roster's word; before one arrives, the arms of the
+            // start), and those joining, which the end waits for.
+            let membership = |a: &armada_motion::Arm| match s.membership(a.id.as_str()) {
+                Some(m) => m.clone(),
+                None if a.join == Join::Start => Membership::In,
+                None => Membership::Absent,
+            };
+            let counted: Vec<&armada_motion::Arm> = cell
                 .arms
                 .iter()
-                .all(|a| matches!(s.state(a.id.as_str()), Some(ArmState::Running)));
-            let done = cell
-                .arms
+                .filter(|a| matches!(membership(a), Membership::In | Membership::Joining))
+                .collect();
+            let running = cell.arms.iter().filter(|a| a.join == Join::Start).all(|a| {
+                matches!(s.state(a.id.as_str()), Some(ArmState::Running))
+                    || membership(a) != Membership::In
+            });
+            let done = counted
                 .iter()
                 .all(|a| matches!(s.state(a.id.as_str()), Some(ArmState::Finished)));
-            let fault = cell.arms.iter().find_map(|a| match s.state(a.id.as_str()) {
-                Some(ArmState::Fault { code, reason }) => Some(format!(
-                    "arm {} faulted ({}): {reason}",
-                    a.id,
-                    code.as_str()
-                )),
+            let fault = counted.iter().find_map(|a| match s.state(a.id.as_str()) {
+                Some(ArmState::Fault { code, reason }) if membership(a) == Membership::In => Some(
+                    format!("arm {} faulted ({}): {reason}", a.id, code.as_str()),
+                ),
                 _ => None,
             });
-            (done, fault, s.phase(&master), s.worst_mm(), running)
+            let members: Vec<Membership> = cell.arms.iter().map(membership).collect();
+            (
+                done,
+                fault,
+                s.phase(&master),
+                s.worst_mm(),
+                running,
+                members,
+            )
         });
+        // Joins and leaves, as the roster says them.
+        for ((a, m), before) in cell.arms.iter().zip(&members).zip(&mut last_members) {
+            if m != before {
+                if let Some(line) = membership_line(a.id.as_str(), before, m) {
+                    progress.println(&line);
+                }
+                *before = m.clone();
+            }
+        }
         if running && !started {
             started = true;
             progress.println(&format!(
@@ -441,9 +475,26 @@ impl Progress {
     }
 }
 
-/// The ids of the cell's arms, in the cell's order.
+/// The ids of the cell's arms that join at the start, in the cell's order (the others join a
+/// running group when their agents are started: docs/DEPLOYMENT.md).
 fn arms_of(cell: &Cell) -> Vec<String> {
-    cell.arms.iter().map(|a| a.id.to_string()).collect()
+    cell.arms
+        .iter()
+        .filter(|a| a.join == Join::Start)
+        .map(|a| a.id.to_string())
+        .collect()
+}
+
+/// The progress line for arm `arm`'s membership changing from `before` to `now`.
+fn membership_line(arm: &str, before: &Membership, now: &Membership) -> Option<String> {
+    Some(match (before, now) {
+        (_, Membership::Joining) => format!("arm {arm} joining: admitted, catching its constraint"),
+        (Membership::Joining, Membership::In) => format!("arm {arm} joined: coupled"),
+        (_, Membership::Leaving) => format!("arm {arm} leaving: braking to a stop"),
+        (_, Membership::Left) => format!("arm {arm} left the group"),
+        (_, Membership::Refused { reason }) => format!("arm {arm} refused: {reason}"),
+        _ => return None,
+    })
 }
 
 /// The launcher's inbox: messages between the monitor's subscriber and the recorder thread

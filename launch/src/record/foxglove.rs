@@ -501,6 +501,7 @@ impl Events {
                     Command::Resume => "resume asked".to_string(),
                     Command::Shutdown => "shutdown asked".to_string(),
                     Command::Disturb { arm, .. } => format!("disturbance of {arm} asked"),
+                    Command::Leave { arm } => format!("{arm} asked to leave"),
                 };
                 Some(log(r.at, Level::Info, &g.issuer, text))
             }

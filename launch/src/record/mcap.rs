@@ -16,7 +16,7 @@ use anyhow::Context as _;
 use armada_agent::Received;
 use armada_protocol::{
     ArmStatus, Calibration, Disturbance, GroupCommand, JointSample, Message, MessageKind,
-    PoseSample, SpeedRequest, Target, TargetRejected,
+    PoseSample, Roster, SpeedRequest, Target, TargetRejected,
 };
 use schemars::JsonSchema;
 
@@ -38,6 +38,7 @@ pub fn message_schema(kind: MessageKind) -> serde_json::Value {
         MessageKind::Target => generator.subschema_for::<Target>(),
         MessageKind::Disturbance => generator.subschema_for::<Disturbance>(),
         MessageKind::TargetRejected => generator.subschema_for::<TargetRejected>(),
+        MessageKind::Roster => generator.subschema_for::<Roster>(),
     };
     let defs = generator.take_definitions(true);
     let name = kind.as_str();
@@ -72,6 +73,7 @@ fn publish_time(r: &Received) -> u64 {
         Message::ArmStatus(s) => s.stamp.unix_nanos,
         Message::Disturbance(d) => d.stamp.unix_nanos,
         Message::TargetRejected(d) => d.stamp.unix_nanos,
+        Message::Roster(d) => d.stamp.unix_nanos,
         _ => r.at,
     }
 }

@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 use armada_agent::{Received, from_wire_pose};
 use armada_motion::pose::relative_error;
 use armada_motion::{Cell, Role, plan::Setup};
-use armada_protocol::{ArmState, Command, Message, PoseSource};
+use armada_protocol::{ArmState, Command, Membership, Message, PoseSource};
 use nalgebra::Isometry3;
 
 /// Points kept per figure series (older points are thinned to every other one beyond it).
@@ -292,6 +292,12 @@ pub struct Stats {
     worst_mm: Option<f64>,
     latest: BTreeMap<String, ArmState>,
     latest_phase: BTreeMap<String, f64>,
+    /// Each arm's membership as the master's roster says (open cells), by id.
+    members: BTreeMap<String, Membership>,
+    /// Each arm's coupled interval, by index, ns since the epoch: from the start (an arm of the
+    /// start) or from its coupling (a joiner), until it began to leave. Only its samples in
+    /// it are compared with its constraint.
+    coupled: Vec<(Option<u64>, Option<u64>)>,
 }
 
 impl Stats {
@@ -334,6 +340,15 @@ impl Stats {
             worst_mm: None,
             latest: BTreeMap::new(),
             latest_phase: BTreeMap::new(),
+            members: BTreeMap::new(),
+            coupled: cell
+                .arms
+                .iter()
+                .map(|a| match a.join {
+                    armada_motion::Join::Start => (Some(0), None),
+                    armada_motion::Join::AnyTime => (None, None),
+                })
+                .collect(),
         })
     }
 
@@ -391,8 +406,21 @@ impl Stats {
                     self.series.joints[i].push((j.stamp.phase_time, t - t0, j.positions.clone()));
                 }
             }
+            Message::Roster(roster) => self.roster(roster),
             Message::ArmStatus(s) => {
                 let arm = s.arm.as_str().to_string();
+                if let Some(i) = cell.index_of(&arm) {
+                    let at = s.stamp.unix_nanos;
+                    let was_joining = matches!(self.latest.get(&arm), Some(ArmState::Joining));
+                    match &s.state {
+                        ArmState::Joining => self.coupled[i] = (None, None),
+                        ArmState::Running if was_joining => self.coupled[i] = (Some(at), None),
+                        ArmState::Leaving | ArmState::Left if self.coupled[i].1.is_none() => {
+                            self.coupled[i].1 = Some(at);
+                        }
+                        _ => {}
+                    }
+                }
                 self.latest.insert(arm.clone(), s.state.clone());
                 let name = s.state.name().to_string();
                 if self.last_state.get(&arm) == Some(&name) {
@@ -408,6 +436,39 @@ impl Stats {
             }
             _ => {}
         }
+    }
+
+    /// The master's roster: each change of an arm's membership is an event (joins, leaves,
+    /// refusals).
+    fn roster(&mut self, r: &armada_protocol::Roster) {
+        let phase = r.stamp.phase_time;
+        for e in &r.members {
+            let arm = e.arm.as_str().to_string();
+            let before = self.members.get(&arm);
+            if before == Some(&e.membership) {
+                continue;
+            }
+            // An arm of the start is in from the first roster: not an event.
+            let quiet =
+                before.is_none() && matches!(e.membership, Membership::In | Membership::Absent);
+            if !quiet {
+                let (what, detail) = match &e.membership {
+                    Membership::Joining => ("joining", "admitted; catching its constraint".into()),
+                    Membership::In => ("joined", "on its constraint, coupled".into()),
+                    Membership::Leaving => ("leaving", "braking to a stop on its own path".into()),
+                    Membership::Left => ("left", String::new()),
+                    Membership::Refused { reason } => ("join-refused", reason.clone()),
+                    Membership::Absent => ("absent", String::new()),
+                };
+                self.event(phase, arm.clone(), what, detail);
+            }
+            self.members.insert(arm, e.membership.clone());
+        }
+    }
+
+    /// Arm `arm`'s membership as the latest roster says, if one arrived.
+    pub fn membership(&self, arm: &str) -> Option<&Membership> {
+        self.members.get(arm)
     }
 
     /// Lists one event (at most [`MAX_EVENTS`]).
@@ -489,7 +550,9 @@ impl Stats {
                     pair.lead.pop_first();
                 }
             }
-            if pair.slave == i && unique && s.phase >= 0.0 && s.wall >= started {
+            let (since, until) = self.coupled[i];
+            let coupled = since.is_some_and(|t| s.wall >= t) && until.is_none_or(|t| s.wall < t);
+            if pair.slave == i && unique && s.phase >= 0.0 && s.wall >= started && coupled {
                 let passed = pair
                     .lead
                     .last_key_value()

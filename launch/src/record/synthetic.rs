@@ -73,6 +73,23 @@ impl Synthetic {
                 w,
                 start,
             ));
+            // The master's roster: every arm in.
+            let master = self.ids[self.cell.master].clone();
+            let roster = Message::Roster(armada_protocol::Roster {
+                arm: master.clone(),
+                seq: self.seq,
+                stamp,
+                start_unix_nanos: w,
+                members: self
+                    .ids
+                    .iter()
+                    .map(|id| armada_protocol::RosterEntry {
+                        arm: id.clone(),
+                        membership: armada_protocol::Membership::In,
+                    })
+                    .collect(),
+            });
+            self.push(out, &master, Stream::Roster, w, roster);
         }
         for (i, arm) in self.cell.arms.iter().enumerate() {
             let id = self.ids[i].clone();

@@ -213,7 +213,7 @@ pub fn open(
     use armada_motion::driver::DriverSpec;
     match spec {
         DriverSpec::Sim(s) => Ok(Box::new(SimServo::new(
-            home,
+            s.start.as_deref().unwrap_or(home),
             SimServoConfig {
                 bandwidth_hz: s.bandwidth_hz,
                 damping: s.damping,

@@ -154,6 +154,11 @@ pub(crate) struct Follower {
     /// The online check foresaw a pose it cannot reach and held the group (once, until a
     /// check passes again).
     foresaw: bool,
+    /// Joining a running group: the catch of its constraint, once planned.
+    catch: Option<crate::join::Catch>,
+    /// Joining: the joints of its derived path at the last period (the IK seed; the command
+    /// carries the catch's offset on top).
+    path_q: Option<Vec<f64>>,
 }
 
 impl Follower {
@@ -173,6 +178,8 @@ impl Follower {
             ahead_q: None,
             ahead_scratch: [Vec::new(), Vec::new()],
             foresaw: false,
+            catch: None,
+            path_q: None,
         }
     }
 
@@ -438,14 +445,26 @@ impl Follower {
         if let Some((brake, origin)) = self.local_brake {
             let t = brake.phase(seconds_between(origin, w));
             ctx.phase = t;
-            // A live master's path is not known ahead: without its leader, the arm stands.
+            // A live master's path is not known ahead: without its leader, the arm stands. A
+            // joiner is not on its plan: it brakes along its catch, or stands if it had not
+            // begun to move.
             let q = if ctx.cell.is_live() {
                 ctx.prev_q.clone()
+            } else if ctx.group.joining() {
+                self.catch_joints(ctx, t)
             } else {
                 ctx.plan_joints(t)
             };
             if let Ok(tcp) = ctx.arm().tcp(&q) {
                 ctx.out.pose(PoseSource::Planned, w, t, &tcp, [0.0; 6]);
+            }
+            // Leaving: once braked to a stop, it has left.
+            if ctx.group.leaving() && brake.rate(seconds_between(origin, w)) <= 0.0 {
+                ctx.group.left();
+                ctx.members[ctx.me] = armada_protocol::Membership::Left;
+                tracing::info!(phase = t, "stopped: left the group");
+                ctx.publish_status(true);
+                ctx.shutdown = true;
             }
             return (q, false);
         }
@@ -530,6 +549,9 @@ impl Follower {
         let Some(target) = self.derive(ctx, &leader_tcp, t) else {
             return (ctx.prev_q.clone(), false);
         };
+        if ctx.group.joining() {
+            return self.tick_joining(ctx, &target, t, solve_started);
+        }
         let mut q = match ctx.ik(&target, t) {
             Ok(q) => q,
             Err(f) => {
@@ -563,6 +585,150 @@ impl Follower {
             ctx.publish_status(true);
         }
         (solved.q, true)
+    }
+
+    /// One period of an arm joining the running group, at phase `t` with its derived TCP
+    /// `target`: the first plans the catch from where the arm stands (refusing, before it
+    /// moves, when none fits); each commands its derived path plus the catch's offset; the
+    /// one where the offset is over couples it ([`crate::join`]).
+    fn tick_joining(
+        &mut self,
+        ctx: &mut Ctx,
+        target: &Isometry3<f64>,
+        t: f64,
+        started: Instant,
+    ) -> (Vec<f64>, bool) {
+        if self.catch.is_none() {
+            let planned = self.plan_catch(ctx, t);
+            // The arm stands while it plans: the periods this takes are not a host stall.
+            ctx.late_expected_until = unix_nanos();
+            match planned {
+                Ok((c, q0)) => {
+                    tracing::info!(
+                        from = c.start(),
+                        until = c.end(),
+                        seconds = c.duration(),
+                        "catching the moving constraint"
+                    );
+                    self.catch = Some(c);
+                    self.path_q = Some(q0);
+                }
+                Err(why) => {
+                    let reason = format!(
+                        "arm {} cannot catch its constraint from where it stands at t = {t:.3} \
+                         s: {why}",
+                        ctx.id
+                    );
+                    ctx.raise(FaultCode::JoinRefused, reason);
+                    return (ctx.prev_q.clone(), false);
+                }
+            }
+        }
+        let path_q = match ctx.ik_near(target, t, self.path_q.as_deref()) {
+            Ok(q) => q,
+            Err(f) => {
+                ctx.raise_fault(f);
+                return (ctx.prev_q.clone(), false);
+            }
+        };
+        let mut q = path_q.clone();
+        let catching = self.catch.as_ref().is_some_and(|c| c.apply(t, &mut q));
+        self.path_q = Some(path_q);
+        if !catching {
+            self.catch = None;
+            self.path_q = None;
+            ctx.group.set_joining(false);
+            ctx.members[ctx.me] = armada_protocol::Membership::In;
+            tracing::info!(phase = t, "on its constraint: coupled, in the group");
+            ctx.publish_status(true);
+        }
+        match ctx.check_or_raise(q, t, started) {
+            Some(s) => (s.q, true),
+            None => (ctx.prev_q.clone(), false),
+        }
+    }
+
+    /// A joiner's joints at phase `t` of its catch (its planned derived path plus the catch's
+    /// offset), where it brakes when it faults while joining; where it stands if no catch began.
+    fn catch_joints(&self, ctx: &Ctx, t: f64) -> Vec<f64> {
+        let (Some(c), Some(seed)) = (&self.catch, &self.path_q) else {
+            return ctx.prev_q.clone();
+        };
+        match ctx.setup.joints_at(
+            &ctx.cell,
+            ctx.me,
+            t,
+            ctx.end_phase(),
+            ctx.time_scale(),
+            seed,
+        ) {
+            Ok(mut q) => {
+                c.apply(t, &mut q);
+                q
+            }
+            Err(_) => ctx.prev_q.clone(),
+        }
+    }
+
+    /// The catch from the joints the arm stands at onto its planned derived path from phase
+    /// `t`, and the path's joints there.
+    fn plan_catch(&self, ctx: &Ctx, t: f64) -> Result<(crate::join::Catch, Vec<f64>), String> {
+        let arm = ctx.arm();
+        let position: Vec<(f64, f64)> = arm
+            .chain()
+            .joints()
+            .iter()
+            .map(|j| (j.limits.lower, j.limits.upper))
+            .collect();
+        let velocity: Vec<f64> = arm
+            .chain()
+            .joints()
+            .iter()
+            .map(|j| j.limits.velocity)
+            .collect();
+        let limits = crate::join::Limits {
+            position: &position,
+            velocity: &velocity,
+            acceleration: &arm.acceleration,
+        };
+        let (end, scale) = (ctx.end_phase(), ctx.time_scale());
+        // The planned path's branch: solved on from the joints the plan starts with.
+        let mut seed = ctx.setup.start_joints[ctx.me].clone();
+        let mut path = |pt: f64| -> Result<Vec<f64>, String> {
+            let q = ctx
+                .setup
+                .joints_at(&ctx.cell, ctx.me, pt, end, scale, &seed)
+                .map_err(|e| e.to_string())?;
+            seed.clone_from(&q);
+            Ok(q)
+        };
+        // The catch keeps the cell's clearance from every other arm where the plan has it then
+        // (every arm of the cell, in the group or not: conservative) and from the obstacles.
+        let mut others: Vec<Vec<f64>> = ctx.setup.start_joints.clone();
+        let mut clearance = armada_motion::clearance::Clearance::new(&ctx.cell);
+        let me = ctx.me;
+        let mut clear = |pt: f64, q: &[f64]| -> Result<(), String> {
+            for (j, seed) in others.iter_mut().enumerate().filter(|(j, _)| *j != me) {
+                *seed = ctx
+                    .setup
+                    .joints_at(&ctx.cell, j, pt, end, scale, seed)
+                    .map_err(|e| e.to_string())?;
+            }
+            clearance
+                .step(&ctx.cell, pt, |j| if j == me { q } else { &others[j] })
+                .map_err(|e| e.to_string())
+        };
+        let q0 = path(t)?;
+        let catch = crate::join::Catch::plan(
+            &ctx.prev_q,
+            t,
+            end,
+            ctx.period,
+            &limits,
+            &mut path,
+            &mut clear,
+        )?;
+        Ok((catch, q0))
     }
 
     /// Publishes this arm's own planned pose for a leader sample (so its followers can
