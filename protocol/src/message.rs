@@ -129,11 +129,14 @@ pub enum FaultCode {
     /// calibration differs from the master's copy, its leader is not in the group…) or it
     /// cannot reach its moving constraint within its limits. The group goes on without it.
     JoinRefused,
+    /// At run time the arm came, or was about to come, closer to another arm or an obstacle
+    /// than the cell's clearance.
+    CollisionRisk,
 }
 
 impl FaultCode {
     /// Every fault code, in wire order.
-    pub const ALL: [FaultCode; 14] = [
+    pub const ALL: [FaultCode; 15] = [
         Self::IkFailure,
         Self::JointLimit,
         Self::VelocityLimit,
@@ -148,6 +151,7 @@ impl FaultCode {
         Self::Internal,
         Self::HostStall,
         Self::JoinRefused,
+        Self::CollisionRisk,
     ];
 
     /// A stable `snake_case` name, for logs and configuration.
@@ -167,6 +171,7 @@ impl FaultCode {
             Self::Internal => "internal",
             Self::HostStall => "host_stall",
             Self::JoinRefused => "join_refused",
+            Self::CollisionRisk => "collision_risk",
         }
     }
 }

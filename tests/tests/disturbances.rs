@@ -1,7 +1,8 @@
 //! Peer-to-peer disturbance reaction: a 20 mm push on one slave of a four-arm rigid carry. With
 //! `reaction = "comply"` the whole formation moves with it and every pair keeps its relative
 //! pose; with `"hold"` the group holds within two periods of the push's detection; the run
-//! record lists the disturbance.
+//! record lists the disturbance; a push towards a neighbour holds the group before the clearance
+//! is crossed (the run-time distance monitor).
 
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -244,4 +245,97 @@ fn a_launched_run_records_the_disturbance_in_its_report() {
     let svg = std::fs::read_to_string(dir.join("relative-error.svg")).unwrap();
     assert!(svg.contains("push north"), "the figure marks the push");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The run-time distance monitor: a push drives east's wrist towards north's (0.25 m, in a
+/// cell that otherwise ignores disturbances). The group is asked to slow down under the cell's
+/// `slowdown`, and holds on `collision_risk` before the two arms, as they measured themselves,
+/// come closer than the cell's `clearance`.
+#[test]
+fn a_push_towards_a_neighbour_holds_the_group_before_the_clearance_is_crossed() {
+    let _serial = serial();
+    let path = "tests/cells/four-arm-near.toml";
+    let c = cell(path);
+    let (m, procs) = group(path, &c, None);
+    m.wait_until(RUN, "running", |l| all_in(l, &c, "running"))
+        .unwrap_or_else(|e| panic!("{e}: {}", states(&m, &c)));
+    std::thread::sleep(Duration::from_millis(1000));
+    // East's base is turned half a turn: this is world (−0.177, +0.177), towards north.
+    m.send(Command::Disturb {
+        arm: armada_protocol::ArmId::new("east").unwrap(),
+        offset: [0.177, -0.177, 0.0],
+        duration: 1.5,
+    })
+    .unwrap();
+    let risk = |l: &Log| {
+        c.arms.iter().find_map(|a| {
+            l.messages.iter().find_map(|r| match &r.message {
+                Message::ArmStatus(s) if s.arm == a.id => match &s.state {
+                    ArmState::Fault {
+                        code: armada_protocol::FaultCode::CollisionRisk,
+                        reason,
+                    } => Some((s.stamp.unix_nanos, a.id.to_string(), reason.clone())),
+                    _ => None,
+                },
+                _ => None,
+            })
+        })
+    };
+    m.wait_until(
+        RUN,
+        "a collision_risk fault, every other arm holding",
+        |l| {
+            risk(l).is_some()
+                && c.arms.iter().all(|a| {
+                    matches!(
+                        l.status(a.id.as_str()),
+                        Some((_, ArmState::Holding { .. } | ArmState::Fault { .. }))
+                    )
+                })
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}: {}", states(&m, &c)));
+    m.with_log(|l| {
+        let (at, who, reason) = risk(l).unwrap();
+        assert!(
+            reason.contains("east") && reason.contains("north") && reason.contains("link_5"),
+            "{who}: {reason}"
+        );
+        // Asked to slow down first.
+        let slowed = l.messages.iter().any(
+            |r| matches!(&r.message, Message::SpeedRequest(s) if s.factor < 1.0 && r.at <= at),
+        );
+        assert!(
+            slowed,
+            "no arm asked the group to slow down before the fault"
+        );
+        // Where east and north were, by their own measurements, when the fault was raised.
+        let joints_at = |arm: &str| {
+            l.joints(arm)
+                .into_iter()
+                .rfind(|(_, j)| j.stamp.unix_nanos <= at)
+                .map(|(_, j)| j.positions)
+                .unwrap()
+        };
+        let (east, north) = (joints_at("east"), joints_at("north"));
+        let ie = c.index_of("east").unwrap();
+        let inorth = c.index_of("north").unwrap();
+        let mut p = armada_motion::clearance::Proximity::new(&c, ie);
+        let near = p
+            .nearest(&c, &east, f64::INFINITY, |i| {
+                (i == inorth).then_some(north.as_slice())
+            })
+            .unwrap();
+        eprintln!(
+            "{who} faulted with east and north {:.1} mm apart (clearance {:.0} mm): {reason}",
+            near.distance * 1e3,
+            c.clearance * 1e3
+        );
+        assert!(
+            near.distance > c.clearance,
+            "held only at {} m: {reason}",
+            near.distance
+        );
+    });
+    shutdown(&m, procs);
 }

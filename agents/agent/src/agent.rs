@@ -166,7 +166,21 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
     let bad = Arc::new(AtomicU64::new(0));
     let n = cell.arms.len();
     let joints_seen: JointsSeen = (0..n).map(|_| AtomicU64::new(0)).collect();
-    let subscriptions = subscribe(&session, &cell, &cell_name, me, &inbox, &bad, &joints_seen)?;
+    let peer_joints: crate::proximity::PeerJoints = Arc::new(std::sync::Mutex::new(vec![
+        crate::proximity::Joints::default();
+        n
+    ]));
+    let proximity = crate::proximity::Monitor::new(&cell, me, peer_joints.clone());
+    let subscriptions = subscribe(
+        &session,
+        &cell,
+        &cell_name,
+        me,
+        &inbox,
+        &bad,
+        &joints_seen,
+        proximity.as_ref().map(|m| &m.peers),
+    )?;
     let calibration = calibration_of(&cell, me, cfg.calibration_error.unwrap_or(0.0))?;
     let answers = Answers::declare(
         &session,
@@ -290,6 +304,7 @@ pub fn run(cfg: &AgentConfig, stop: &AtomicBool) -> Result<RunReport, AgentError
         stalls: crate::ctx::Stalls::default(),
         stalled_on_purpose: false,
         late_expected_until: 0,
+        proximity,
         cell,
     };
     ctx.out.calibration(&calibration);

@@ -401,6 +401,8 @@ fn tick(ctx: &mut Ctx, role: &mut Role, w: u64, settings: &LoopSettings) -> Opti
     };
     role.brake_pending(ctx);
     ctx.apply_push(&q);
+    crate::proximity::check(ctx);
+    role.brake_pending(ctx);
     ctx.apply(&q, w, solved);
     if let Role::Master(m) = role {
         m.check_peers(ctx, w);

@@ -164,6 +164,8 @@ pub(crate) struct Ctx {
     pub stalls: Stalls,
     /// Fault injection: the one stall asked for has happened.
     pub stalled_on_purpose: bool,
+    /// The run-time distance monitor (`None`: nothing to check).
+    pub proximity: Option<crate::proximity::Monitor>,
     /// The ticks due up to this time (ns since the epoch) ran late on this agent's own work,
     /// not its host's: a joiner planning its catch (while it stands). Not host stalls.
     pub late_expected_until: u64,

@@ -47,6 +47,7 @@ mod faults;
 mod homing;
 mod join;
 mod monitor;
+mod proximity;
 mod report;
 mod role;
 mod schedule;

@@ -452,6 +452,7 @@ pub(crate) type JointsSeen = Arc<[AtomicU64]>;
 /// samples at its next period; one that is followed passes each on at once (so a chain keeps
 /// its preview), woken for each. The master also watches every arm's joint stream
 /// (`joints_seen`) and their speed requests.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn subscribe(
     session: &zenoh::Session,
     cell: &Cell,
@@ -460,6 +461,7 @@ pub(crate) fn subscribe(
     inbox: &Inbox,
     bad: &Arc<AtomicU64>,
     joints_seen: &JointsSeen,
+    peer_joints: Option<&crate::proximity::PeerJoints>,
 ) -> Result<Subscriptions, AgentError> {
     let sub = |key_expr: String, tx: Sink, f: fn(Message, u64) -> Option<Event>| {
         let bad = bad.clone();
@@ -584,6 +586,38 @@ pub(crate) fn subscribe(
                 _ => None,
             },
         )?);
+    }
+    if let Some(peers) = peer_joints {
+        // The distance monitor's view of every arm: the latest joints of each, written by the
+        // callback (a lock held for a copy, never across a wait).
+        let ids: Vec<ArmId> = cell.arms.iter().map(|a| a.id.clone()).collect();
+        let peers = peers.clone();
+        let bad_joints = bad.clone();
+        subs.push(
+            session
+                .declare_subscriber(key::all_arms(cell_name, Stream::Joints))
+                .callback(move |sample| {
+                    match armada_protocol::decode(&sample.payload().to_bytes()) {
+                        Ok(Message::JointSample(j)) => {
+                            if let Some(i) = ids.iter().position(|a| *a == j.arm)
+                                && let Ok(mut all) = peers.lock()
+                                && let Some(slot) = all.get_mut(i)
+                                && j.stamp.unix_nanos >= slot.stamp
+                            {
+                                slot.stamp = j.stamp.unix_nanos;
+                                slot.positions.clone_from(&j.positions);
+                                slot.velocities.clone_from(&j.velocities);
+                            }
+                        }
+                        Ok(_) => {}
+                        Err(_) => {
+                            bad_joints.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                })
+                .wait()
+                .map_err(zenoh_err("declaring a subscriber"))?,
+        );
     }
     if cell.arms[me].is_master() && cell.is_live() {
         subs.push(live_targets(

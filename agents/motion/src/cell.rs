@@ -46,6 +46,9 @@ pub const DEFAULT_PREVIEW_PERIODS: u32 = 4;
 /// Default least distance between two arms' collision bodies, m.
 pub const DEFAULT_CLEARANCE: f64 = 0.02;
 
+/// Default distance under which an agent asks the group to slow down at run time, m.
+pub const DEFAULT_SLOWDOWN: f64 = 0.05;
+
 /// Default stale-data deadline: how many control periods a follower may go without a leader
 /// sample for its execution time (after the preview is used up) before it faults.
 pub const DEFAULT_DEADLINE_PERIODS: u32 = 5;
@@ -60,6 +63,7 @@ struct CellFile {
     preview: Option<Spanned<u32>>,
     deadline: Option<Spanned<u32>>,
     clearance: Option<Spanned<f64>>,
+    slowdown: Option<Spanned<f64>>,
     allow: Option<Spanned<Vec<[String; 2]>>>,
     #[serde(default)]
     obstacle: Vec<Spanned<ObstacleFile>>,
@@ -250,6 +254,10 @@ pub struct Cell {
     /// a plan may come to, m (key `clearance`, default [`DEFAULT_CLEARANCE`]; 0 turns the
     /// check off).
     pub clearance: f64,
+    /// At run time, an arm that comes (or is about to come) this close to another arm or an
+    /// obstacle asks the group to slow down, m (key `slowdown`, default [`DEFAULT_SLOWDOWN`],
+    /// at least `clearance`); under `clearance` it faults `collision_risk`.
+    pub slowdown: f64,
     /// The `[[obstacle]]` entries: bodies fixed in the world.
     pub obstacles: Vec<Obstacle>,
     /// Intended contacts (key `allow`): pairs of `<arm>:<link>` or obstacle ids whose distance
@@ -559,6 +567,20 @@ impl Resolver<'_> {
             }
             Some(c) => *c.get_ref(),
             None => DEFAULT_CLEARANCE,
+        };
+        let slowdown = match &file.slowdown {
+            Some(s) if !(s.get_ref().is_finite() && *s.get_ref() >= clearance) => {
+                return Err(self.err(
+                    Some(s.span().start),
+                    "slowdown",
+                    format!(
+                        "{} must be a distance of at least the clearance, {clearance} m",
+                        s.get_ref()
+                    ),
+                ));
+            }
+            Some(s) => *s.get_ref(),
+            None => DEFAULT_SLOWDOWN.max(clearance),
         };
         if file.arm.is_empty() {
             return Err(self.err(None, "arm", "a cell needs at least one [[arm]]"));
@@ -910,6 +932,7 @@ impl Resolver<'_> {
             security,
             disturbance,
             clearance,
+            slowdown,
             obstacles,
             allow,
         })

@@ -104,27 +104,42 @@ fn own(cell: &Cell, i: usize, mut allowed: Vec<bool>) -> Vec<bool> {
     allowed
 }
 
+/// The body pairs of parts `i` and `j` the cell `allow`s, row-major over (body of i, body of j).
+fn allowed(cell: &Cell, i: usize, j: usize) -> Vec<bool> {
+    let (bi, bj) = (bodies(cell, i).len(), bodies(cell, j).len());
+    let mut out = vec![false; bi * bj];
+    for x in 0..bi {
+        let (_, nx) = names(cell, i, x);
+        for y in 0..bj {
+            let (_, ny) = names(cell, j, y);
+            out[x * bj + y] = cell
+                .allow
+                .iter()
+                .any(|[u, v]| (*u == nx && *v == ny) || (*u == ny && *v == nx));
+        }
+    }
+    out
+}
+
+/// Each body's bounding radius, by part.
+fn radii(cell: &Cell, parts: usize) -> Vec<Vec<f64>> {
+    (0..parts)
+        .map(|p| {
+            bodies(cell, p)
+                .iter()
+                .map(|b| b.shape.bounding_radius())
+                .collect()
+        })
+        .collect()
+}
+
 impl Clearance {
     /// The check for `cell` (arms without collision bodies take no part).
     pub fn new(cell: &Cell) -> Clearance {
         let n = cell.arms.len();
         let parts = n + cell.obstacles.len();
         let has = |p: usize| !bodies(cell, p).is_empty();
-        let allowed = |i: usize, j: usize| -> Vec<bool> {
-            let (bi, bj) = (bodies(cell, i).len(), bodies(cell, j).len());
-            let mut out = vec![false; bi * bj];
-            for x in 0..bi {
-                let (_, nx) = names(cell, i, x);
-                for y in 0..bj {
-                    let (_, ny) = names(cell, j, y);
-                    out[x * bj + y] = cell
-                        .allow
-                        .iter()
-                        .any(|[u, v]| (*u == nx && *v == ny) || (*u == ny && *v == nx));
-                }
-            }
-            out
-        };
+        let allowed = |i: usize, j: usize| allowed(cell, i, j);
         // `clearance = 0` turns the check off.
         let checked = cell.clearance > 0.0;
         let pairs = (0..n)
@@ -150,14 +165,7 @@ impl Clearance {
         Clearance {
             world,
             scratch: Vec::new(),
-            radii: (0..parts)
-                .map(|p| {
-                    bodies(cell, p)
-                        .iter()
-                        .map(|b| b.shape.bounding_radius())
-                        .collect()
-                })
-                .collect(),
+            radii: radii(cell, parts),
             pairs,
         }
     }
@@ -237,5 +245,135 @@ impl Clearance {
                 ],
             })
             .collect()
+    }
+}
+
+/// The nearest approach [`Proximity::nearest`] found: one of this arm's links and another
+/// arm's link (or an obstacle), and their distance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Near {
+    /// The other arm's id, or the obstacle's.
+    pub other: String,
+    /// Whether `other` is an obstacle.
+    pub obstacle: bool,
+    /// This arm's link.
+    pub link: String,
+    /// The other's link (the obstacle's id for an obstacle).
+    pub other_link: String,
+    /// Their distance, m.
+    pub distance: f64,
+}
+
+/// The run-time question of one arm: is any of its bodies, at the joints it has or is about to
+/// have, within a distance of another arm's bodies (at that arm's joints) or of an obstacle?
+/// Self-collision and the other arms' pairs among themselves are left to preflight. Pairs
+/// whose bounding spheres are further apart than the distance asked about are not measured.
+#[derive(Debug, Clone)]
+pub struct Proximity {
+    /// This arm's index.
+    me: usize,
+    /// The other parts with bodies (arms, then obstacles, by part index), with the body
+    /// pairs `allow`ed against this arm's.
+    others: Vec<(usize, Vec<bool>)>,
+    /// Every part's bodies in the world, as last placed.
+    world: Vec<Vec<Isometry3<f64>>>,
+    /// Scratch for one arm's bodies in its base.
+    scratch: Vec<Isometry3<f64>>,
+    /// Each part's bodies' bounding radii.
+    radii: Vec<Vec<f64>>,
+}
+
+impl Proximity {
+    /// The check of arm `me` of `cell` (empty when the arm has no bodies, nothing else has, or
+    /// the cell's `clearance` is 0).
+    pub fn new(cell: &Cell, me: usize) -> Proximity {
+        let n = cell.arms.len();
+        let parts = n + cell.obstacles.len();
+        let on = cell.clearance > 0.0 && !bodies(cell, me).is_empty();
+        let others = (0..parts)
+            .filter(|&p| on && p != me && !bodies(cell, p).is_empty())
+            .map(|p| (p, allowed(cell, me, p)))
+            .collect();
+        let mut world = vec![Vec::new(); parts];
+        for (k, o) in cell.obstacles.iter().enumerate() {
+            world[n + k] = vec![o.body.origin];
+        }
+        Proximity {
+            me,
+            others,
+            world,
+            scratch: Vec::new(),
+            radii: radii(cell, parts),
+        }
+    }
+
+    /// Whether there is nothing to check.
+    pub fn is_empty(&self) -> bool {
+        self.others.is_empty()
+    }
+
+    /// The nearest approach closer than `within` (m) of this arm at joints `mine` to every other
+    /// arm at `peers(i)` (`None`: where it is is not known; it is skipped) and every obstacle;
+    /// `None` if nothing comes that close.
+    pub fn nearest<'q>(
+        &mut self,
+        cell: &Cell,
+        mine: &[f64],
+        within: f64,
+        peers: impl Fn(usize) -> Option<&'q [f64]>,
+    ) -> Option<Near> {
+        if self.others.is_empty() {
+            return None;
+        }
+        let n = cell.arms.len();
+        self.place(cell, self.me, mine);
+        let mut best: Option<(f64, usize, usize, usize)> = None;
+        for (p, allowed) in &self.others {
+            let p = *p;
+            if p < n {
+                let Some(q) = peers(p) else {
+                    continue;
+                };
+                let arm = &cell.arms[p];
+                arm.collision.poses(arm.chain(), q, &mut self.scratch);
+                let w = &mut self.world[p];
+                w.clear();
+                w.extend(self.scratch.iter().map(|x| arm.base * x));
+            }
+            let (bm, bp) = (bodies(cell, self.me), bodies(cell, p));
+            for (x, (bx, px)) in bm.iter().zip(&self.world[self.me]).enumerate() {
+                for (y, (by, py)) in bp.iter().zip(&self.world[p]).enumerate() {
+                    if allowed[x * bp.len() + y] {
+                        continue;
+                    }
+                    let limit = best.map_or(within, |b| b.0.min(within));
+                    let centres = (px.translation.vector - py.translation.vector).norm();
+                    if centres - self.radii[self.me][x] - self.radii[p][y] >= limit {
+                        continue;
+                    }
+                    let d = distance(bx, px, by, py);
+                    if d < limit {
+                        best = Some((d, p, x, y));
+                    }
+                }
+            }
+        }
+        let (distance, p, x, y) = best?;
+        Some(Near {
+            other: names(cell, p, y).0,
+            obstacle: p >= n,
+            link: bodies(cell, self.me)[x].link.clone(),
+            other_link: bodies(cell, p)[y].link.clone(),
+            distance,
+        })
+    }
+
+    /// Places arm `i`'s bodies at joints `q`.
+    fn place(&mut self, cell: &Cell, i: usize, q: &[f64]) {
+        let arm = &cell.arms[i];
+        arm.collision.poses(arm.chain(), q, &mut self.scratch);
+        let w = &mut self.world[i];
+        w.clear();
+        w.extend(self.scratch.iter().map(|x| arm.base * x));
     }
 }

@@ -291,3 +291,50 @@ fn a_flange_the_wrist_turns_towards_its_own_forearm_is_refused_as_a_self_collisi
     );
     assert_eq!(own.links, ["link_4".to_string(), "link_6".to_string()]);
 }
+
+#[test]
+fn a_slowdown_under_the_clearance_is_refused_naming_the_key_and_defaults_to_5_cm() {
+    let e = pair_with("slowdown-low", "clearance = 0.05\nslowdown = 0.03", "").unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("slowdown") && text.contains("at least the clearance, 0.05 m"),
+        "{text}"
+    );
+    let cell = pair_with("slowdown-default", "", "").unwrap();
+    assert_eq!(cell.slowdown, armada_motion::cell::DEFAULT_SLOWDOWN);
+    assert_eq!(cell.slowdown, 0.05);
+    // A clearance above the default slow-down distance raises it.
+    let cell = pair_with("slowdown-raised", "clearance = 0.08", "").unwrap();
+    assert_eq!(cell.slowdown, 0.08);
+}
+
+#[test]
+fn the_run_time_proximity_finds_the_nearest_pair_within_a_distance_and_skips_what_it_does_not_know()
+{
+    use armada_motion::clearance::Proximity;
+    // The bases 1.2 m apart; the ball under m's flange; s's home is its plan's first pose.
+    let cell = pair_with("proximity", POST, "").unwrap();
+    let (m, s) = (cell.index_of("m").unwrap(), cell.index_of("s").unwrap());
+    let home = |i: usize| cell.arms[i].home.clone();
+    let mut p = Proximity::new(&cell, m);
+    assert!(!p.is_empty());
+    // Everything: the nearest of s's bodies and the ball.
+    let near = p
+        .nearest(&cell, &home(m), f64::INFINITY, |i| {
+            (i == s).then(|| cell.arms[s].home.as_slice())
+        })
+        .unwrap();
+    assert!(near.distance > 0.0 && near.distance < 1.2, "{near:?}");
+    // Not within 1 mm: nothing.
+    let far = p.nearest(&cell, &home(m), 0.001, |i| {
+        (i == s).then(|| cell.arms[s].home.as_slice())
+    });
+    assert_eq!(far, None);
+    // With s's joints unknown only the ball is left; it is named as an obstacle.
+    let ball = p.nearest(&cell, &home(m), f64::INFINITY, |_| None).unwrap();
+    assert!(ball.obstacle && ball.other == "post", "{ball:?}");
+    assert!(ball.distance >= near.distance);
+    // Nothing to check when the clearance is off.
+    let off = pair_with("proximity-off", "clearance = 0.0", "").unwrap();
+    assert!(Proximity::new(&off, 0).is_empty());
+}

@@ -49,6 +49,11 @@ pub struct SimServo {
     q: Vec<f64>,
     qd: Vec<f64>,
     offset: Vec<f64>,
+    /// The external offset's rate (a push moves the arm, and its encoders see the motion),
+    /// rad/s, and when the offset was last set (ns; whether it was set since the last command).
+    offset_rate: Vec<f64>,
+    offset_at: Option<u64>,
+    offset_set: bool,
     /// Delayed commands: (time left until applied, positions, velocities).
     pending: std::collections::VecDeque<(f64, Vec<f64>, Vec<f64>)>,
     target: Vec<f64>,
@@ -68,6 +73,9 @@ impl SimServo {
             q: start.to_vec(),
             qd: vec![0.0; start.len()],
             offset: vec![0.0; start.len()],
+            offset_rate: vec![0.0; start.len()],
+            offset_at: None,
+            offset_set: false,
             pending: std::collections::VecDeque::new(),
             target: start.to_vec(),
             target_velocity: vec![0.0; start.len()],
@@ -152,6 +160,11 @@ impl ArmDriver for SimServo {
         };
         self.last_command = Some((positions.to_vec(), at));
         self.now = self.now.max(at);
+        // An offset no longer set every period has stopped moving.
+        if !self.offset_set {
+            self.offset_rate.iter_mut().for_each(|v| *v = 0.0);
+        }
+        self.offset_set = false;
         self.pending
             .push_back((self.cfg.delay, positions.to_vec(), velocity));
         self.integrate(dt);
@@ -165,7 +178,12 @@ impl ArmDriver for SimServo {
             .collect();
         JointState {
             positions,
-            velocities: self.qd.clone(),
+            velocities: self
+                .qd
+                .iter()
+                .zip(&self.offset_rate)
+                .map(|(v, r)| v + r)
+                .collect(),
             stamp: self.now,
         }
     }
@@ -188,6 +206,18 @@ impl ArmDriver for SimServo {
 
     fn set_external_offset(&mut self, offset: &[f64]) {
         if offset.len() == self.offset.len() && offset.iter().all(|v| v.is_finite()) {
+            match self.offset_at {
+                Some(at) if self.now > at => {
+                    let dt = seconds_between(at, self.now);
+                    for ((r, new), old) in self.offset_rate.iter_mut().zip(offset).zip(&self.offset)
+                    {
+                        *r = (new - old) / dt;
+                    }
+                }
+                _ => {}
+            }
+            self.offset_at = Some(self.now);
+            self.offset_set = true;
             self.offset.copy_from_slice(offset);
         }
     }
@@ -250,5 +280,30 @@ mod tests {
         s.set_external_offset(&[0.01, -0.02]);
         let m = s.read().positions;
         assert!((m[0] - 0.11).abs() < 1e-12 && (m[1] - 0.18).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_moving_external_offset_shows_in_the_measured_velocity_until_it_stops() {
+        let mut s = SimServo::new(
+            &[0.0, 0.0],
+            SimServoConfig {
+                noise: 0.0,
+                ..Default::default()
+            },
+        );
+        let t0 = s.now;
+        let period = 4_000_000;
+        // A push moving joint 1 at 0.5 rad/s, set every period before the command.
+        for k in 1..=5u64 {
+            s.set_external_offset(&[0.5 * 0.004 * k as f64, 0.0]);
+            s.command(&[0.0, 0.0], t0 + k * period).unwrap();
+        }
+        s.set_external_offset(&[0.5 * 0.004 * 6.0, 0.0]);
+        let v = s.read().velocities;
+        assert!((v[0] - 0.5).abs() < 1e-9 && v[1].abs() < 1e-12, "{v:?}");
+        // Not set any more: the push stands, and so does the arm.
+        s.command(&[0.0, 0.0], t0 + 7 * period).unwrap();
+        s.command(&[0.0, 0.0], t0 + 8 * period).unwrap();
+        assert!(s.read().velocities[0].abs() < 1e-9);
     }
 }
