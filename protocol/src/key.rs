@@ -153,8 +153,8 @@ impl Stream {
             | Self::Joints
             | Self::Target
             | Self::Disturbance => Some(Qos::REAL_TIME),
-            Self::Status | Self::Speed | Self::TargetRejected => Some(Qos::CONTROL),
-            Self::Roster => Some(Qos::HEARTBEAT),
+            Self::TargetRejected => Some(Qos::CONTROL),
+            Self::Status | Self::Speed | Self::Roster => Some(Qos::HEARTBEAT),
             Self::Calibration => Some(Qos::CONFIG),
             Self::Alive => None,
         }
@@ -319,16 +319,17 @@ impl Qos {
         priority: Priority::RealTime,
         express: true,
     };
-    /// Status and speed requests: reliable, block, interactive-high priority, express.
+    /// A live master's refusals: reliable, block, interactive-high priority, express.
     pub const CONTROL: Qos = Qos {
         reliability: Reliability::Reliable,
         congestion: Congestion::Block,
         priority: Priority::InteractiveHigh,
         express: true,
     };
-    /// State that is repeated every heartbeat (the roster): reliable, but **drop** on
-    /// congestion (the next one supersedes it; its sender's control loop never waits on a
-    /// congested or cut link), interactive-high priority, express.
+    /// State that is repeated while it holds (status every heartbeat, speed requests every
+    /// period, the roster): reliable, but **drop** on congestion (the next one supersedes it; its
+    /// sender's control loop never waits on a congested or cut link), interactive-high
+    /// priority, express.
     pub const HEARTBEAT: Qos = Qos {
         reliability: Reliability::Reliable,
         congestion: Congestion::Drop,

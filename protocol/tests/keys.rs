@@ -145,17 +145,14 @@ fn qos_is_real_time_for_samples_and_reliable_for_everything_else() {
         assert_eq!(q.congestion, Congestion::Drop, "{s}");
         assert_eq!(q.priority, Priority::RealTime, "{s}");
     }
-    for s in [
-        Stream::Status,
-        Stream::Calibration,
-        Stream::Speed,
-        Stream::TargetRejected,
-    ] {
+    for s in [Stream::Calibration, Stream::TargetRejected] {
         let q = s.qos().unwrap();
         assert_eq!(q.reliability, Reliability::Reliable, "{s}");
         assert_eq!(q.congestion, Congestion::Block, "{s}");
     }
-    assert_eq!(Stream::Roster.qos(), Some(Qos::HEARTBEAT));
+    for s in [Stream::Status, Stream::Speed, Stream::Roster] {
+        assert_eq!(s.qos(), Some(Qos::HEARTBEAT), "{s}");
+    }
     assert_eq!(Qos::HEARTBEAT.congestion, Congestion::Drop);
     assert_eq!(Stream::Alive.qos(), None);
     let cmd = key::parse(&key::group(&cell(), &GroupTopic::Resume))

@@ -30,9 +30,16 @@ fn plan_writes_csvs_summary_and_figures_and_uses_its_exit_statuses() {
         "joint-velocities.svg",
         "tcp-paths.svg",
         "relative-error.svg",
+        "clearance.svg",
     ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
+    // The least distance per pair over the plan, the pair of arms named.
+    let svg = std::fs::read_to_string(dir.join("clearance.svg")).unwrap();
+    assert!(
+        svg.contains("r1–r2") || svg.contains("r2–r1"),
+        "no pair in clearance.svg"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["arms"].as_array().unwrap().len(), 2);

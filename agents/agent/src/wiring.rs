@@ -91,8 +91,10 @@ impl Out {
                 Qos::REAL_TIME,
             )?,
             joints: declare(session, key::arm(cell, id, Stream::Joints), Qos::REAL_TIME)?,
-            status: declare(session, key::arm(cell, id, Stream::Status), Qos::CONTROL)?,
-            speed: declare(session, key::arm(cell, id, Stream::Speed), Qos::CONTROL)?,
+            // Repeated while they hold: dropped rather than waited for on a congested or cut
+            // link (a control loop that waits there stops commanding its arm).
+            status: declare(session, key::arm(cell, id, Stream::Status), Qos::HEARTBEAT)?,
+            speed: declare(session, key::arm(cell, id, Stream::Speed), Qos::HEARTBEAT)?,
             disturbance: declare(
                 session,
                 key::arm(cell, id, Stream::Disturbance),

@@ -377,3 +377,86 @@ impl Proximity {
         w.extend(self.scratch.iter().map(|x| arm.base * x));
     }
 }
+
+/// One checked pair's distance over a plan (for its figure).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairSeries {
+    /// The arm.
+    pub a: String,
+    /// The other arm (the same arm: self-collision), or the obstacle.
+    pub b: String,
+    /// (phase time s, least distance between their bodies m), at most the points asked for.
+    pub points: Vec<(f64, f64)>,
+}
+
+impl Clearance {
+    /// Every checked pair's least distance at one sample, every arm at `joints(i)`, in pair
+    /// order (exact: only bodies whose bounding spheres are further apart than the pair's least
+    /// distance at this sample so far are skipped).
+    pub fn distances<'q>(&mut self, cell: &Cell, joints: impl Fn(usize) -> &'q [f64]) -> Vec<f64> {
+        for (i, arm) in cell.arms.iter().enumerate() {
+            if arm.collision.is_empty() {
+                continue;
+            }
+            arm.collision
+                .poses(arm.chain(), joints(i), &mut self.scratch);
+            let w = &mut self.world[i];
+            w.clear();
+            w.extend(self.scratch.iter().map(|p| arm.base * p));
+        }
+        self.pairs
+            .iter()
+            .map(|p| {
+                let (bi, bj) = (bodies(cell, p.i), bodies(cell, p.j));
+                let mut least = f64::INFINITY;
+                for (x, (bx, px)) in bi.iter().zip(&self.world[p.i]).enumerate() {
+                    for (y, (by, py)) in bj.iter().zip(&self.world[p.j]).enumerate() {
+                        if p.allowed[x * bj.len() + y] {
+                            continue;
+                        }
+                        let centres = (px.translation.vector - py.translation.vector).norm();
+                        if centres - self.radii[p.i][x] - self.radii[p.j][y] >= least {
+                            continue;
+                        }
+                        least = least.min(distance(bx, px, by, py));
+                    }
+                }
+                least
+            })
+            .collect()
+    }
+}
+
+/// Every checked pair's least distance over `plan` of `cell`, at most `points` samples of it
+/// (evenly spaced, the first and last included), for the clearance figure. Empty when the
+/// cell's check is off or no two parts have bodies.
+pub fn series(cell: &Cell, plan: &crate::plan::Plan, points: usize) -> Vec<PairSeries> {
+    let mut check = Clearance::new(cell);
+    if check.pairs.is_empty() || plan.times.is_empty() {
+        return Vec::new();
+    }
+    let mut out: Vec<PairSeries> = check
+        .pairs
+        .iter()
+        .map(|p| PairSeries {
+            a: cell.arms[p.i].id.to_string(),
+            b: names(cell, p.j, 0).0,
+            points: Vec::new(),
+        })
+        .collect();
+    let n = plan.times.len();
+    let stride = n.div_ceil(points.max(2) - 1).max(1);
+    let mut ks: Vec<usize> = (0..n).step_by(stride).collect();
+    if ks.last() != Some(&(n - 1)) {
+        ks.push(n - 1);
+    }
+    for k in ks {
+        let d = check.distances(cell, |i| plan.arms[i].joints[k].as_slice());
+        for (s, d) in out.iter_mut().zip(d) {
+            if d.is_finite() {
+                s.points.push((plan.times[k], d));
+            }
+        }
+    }
+    out
+}

@@ -338,3 +338,43 @@ fn the_run_time_proximity_finds_the_nearest_pair_within_a_distance_and_skips_wha
     let off = pair_with("proximity-off", "clearance = 0.0", "").unwrap();
     assert!(Proximity::new(&off, 0).is_empty());
 }
+
+#[test]
+fn the_clearance_series_samples_each_pairs_distance_no_closer_than_its_least() {
+    let cell = pair_with("series", POST, "").unwrap();
+    let p = plan(&cell).unwrap();
+    let series = armada_motion::clearance::series(&cell, &p, 50);
+    // m with s, m with itself, m with the post, s with itself, s with the post.
+    assert!(!series.is_empty());
+    for s in &series {
+        assert!(
+            s.points.len() <= 51 && s.points.len() >= 2,
+            "{}: {}",
+            s.a,
+            s.points.len()
+        );
+        let least = p
+            .clearance
+            .iter()
+            .find(|c| c.a == s.a && c.b == s.b)
+            .unwrap_or_else(|| panic!("{}–{} not in the summary", s.a, s.b));
+        let sampled = s
+            .points
+            .iter()
+            .map(|(_, d)| *d)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            sampled >= least.min_distance - 1e-12,
+            "{}–{}: {sampled} < {}",
+            s.a,
+            s.b,
+            least.min_distance
+        );
+        // The first and the last sample are in.
+        assert_eq!(s.points.first().unwrap().0, p.times[0]);
+        assert_eq!(s.points.last().unwrap().0, *p.times.last().unwrap());
+    }
+    // Off: nothing to draw.
+    let off = pair_with("series-off", "clearance = 0.0", "").unwrap();
+    assert!(armada_motion::clearance::series(&off, &plan(&off).unwrap(), 50).is_empty());
+}

@@ -11,7 +11,8 @@
 //!   relative-pose error, shared by `armada plan` and the run reports of `armada launch`.
 //! - [`write_figures`]: every figure of a [`Plan`](armada_motion::Plan) into a directory;
 //!   [`write_relative_paths`] adds the relative paths of superposition slaves in their
-//!   leaders' TCP frames ([`relative_path_charts`]).
+//!   leaders' TCP frames ([`relative_path_charts`]), [`write_clearance`] the least distance
+//!   per pair of collision bodies over the plan.
 //!
 //! ```no_run
 //! use armada_figures::{Chart, stack_svg};
@@ -57,6 +58,6 @@ mod tests;
 pub use chart::{Chart, Marker, Series, stack_svg, stack_svg_captioned};
 pub use error::FiguresError;
 pub use plots::{
-    error_charts, joint_charts, joint_charts_on, relative_path_charts, write_figures,
-    write_relative_paths,
+    error_charts, joint_charts, joint_charts_on, relative_path_charts, write_clearance,
+    write_figures, write_relative_paths,
 };

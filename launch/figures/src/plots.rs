@@ -244,3 +244,43 @@ pub fn write_relative_paths(cell: &Cell, plan: &Plan, dir: &Path) -> Result<(), 
         &stack_svg(&charts, 900, 600),
     )
 }
+
+/// Writes `DIR/clearance.svg`: every checked pair's least distance over the plan (mm, from
+/// [`armada_motion::clearance::series`]), with the cell's clearance as a line. Writes nothing
+/// when no pair is checked.
+pub fn write_clearance(cell: &Cell, plan: &Plan, dir: &Path) -> Result<(), FiguresError> {
+    let series = armada_motion::clearance::series(cell, plan, 600);
+    if series.is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir).map_err(|source| FiguresError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut chart = Chart::new(
+        format!(
+            "least distance between collision bodies per pair (clearance {:.0} mm)",
+            cell.clearance * 1e3
+        ),
+        "t (s)",
+        "distance (mm)",
+    );
+    let (mut t0, mut t1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in &series {
+        let label = if s.a == s.b {
+            format!("{} (self)", s.a)
+        } else {
+            format!("{}–{}", s.a, s.b)
+        };
+        for (t, _) in &s.points {
+            t0 = t0.min(*t);
+            t1 = t1.max(*t);
+        }
+        chart = chart.with_series(label, s.points.iter().map(|(t, d)| (*t, d * 1e3)).collect());
+    }
+    if t0 <= t1 {
+        let c = cell.clearance * 1e3;
+        chart = chart.with_series("clearance", vec![(t0, c), (t1, c)]);
+    }
+    write(&dir.join("clearance.svg"), &stack_svg(&[chart], 900, 420))
+}

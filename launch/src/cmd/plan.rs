@@ -12,6 +12,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     output::write_plan(&cell, &plan, &args.out)?;
     armada_figures::write_figures(&plan, &args.out)?;
     armada_figures::write_relative_paths(&cell, &plan, &args.out)?;
+    armada_figures::write_clearance(&cell, &plan, &args.out)?;
     println!(
         "cell {}: {}, {} every {} s, approach {:.3} s, time scale {:.4}",
         cell.name,
