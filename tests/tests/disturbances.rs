@@ -47,8 +47,13 @@ fn reports(log: &Log, arm: &str) -> Vec<(u64, DisturbanceState, f64)> {
         .collect()
 }
 
-/// Starts the group of `path` and pushes `arm` once every arm has run for a second.
-fn run_and_push(path: &str, arm: &str) -> (Cell, armada_agent::Monitor, Vec<armada_e2e::Process>) {
+/// Starts the group of `path` and pushes `arm` by `offset` (m, in its base) once every arm has
+/// run for a second.
+fn run_and_push(
+    path: &str,
+    arm: &str,
+    offset: [f64; 3],
+) -> (Cell, armada_agent::Monitor, Vec<armada_e2e::Process>) {
     let c = cell(path);
     let (m, procs) = group(path, &c, None);
     m.wait_until(RUN, "running", |l| all_in(l, &c, "running"))
@@ -56,7 +61,7 @@ fn run_and_push(path: &str, arm: &str) -> (Cell, armada_agent::Monitor, Vec<arma
     std::thread::sleep(Duration::from_millis(1000));
     m.send(Command::Disturb {
         arm: armada_protocol::ArmId::new(arm).unwrap(),
-        offset: PUSH,
+        offset,
         duration: 1.5,
     })
     .unwrap();
@@ -67,7 +72,7 @@ fn run_and_push(path: &str, arm: &str) -> (Cell, armada_agent::Monitor, Vec<arma
 fn with_comply_the_formation_follows_a_pushed_slave_and_every_pair_keeps_its_grasp() {
     let _serial = serial();
     let path = "tests/cells/four-arm-comply.toml";
-    let (c, m, procs) = run_and_push(path, "east");
+    let (c, m, procs) = run_and_push(path, "east", PUSH);
     if let Err(e) = m.wait_until(RUN, "every arm finished", |l| all_in(l, &c, "finished")) {
         // The reports that led there, for the failure message.
         let last = m.with_log(|l| {
@@ -162,7 +167,7 @@ fn with_comply_the_formation_follows_a_pushed_slave_and_every_pair_keeps_its_gra
 fn with_hold_the_group_holds_within_two_periods_of_the_detection() {
     let _serial = serial();
     let path = "tests/cells/four-arm-hold.toml";
-    let (c, m, procs) = run_and_push(path, "east");
+    let (c, m, procs) = run_and_push(path, "east", PUSH);
     m.wait_until(RUN, "every arm holding", |l| all_in(l, &c, "holding"))
         .unwrap_or_else(|e| panic!("{e}: {}", states(&m, &c)));
     let period_ns = (c.period * 1e9).round() as u64;
@@ -255,18 +260,8 @@ fn a_launched_run_records_the_disturbance_in_its_report() {
 fn a_push_towards_a_neighbour_holds_the_group_before_the_clearance_is_crossed() {
     let _serial = serial();
     let path = "tests/cells/four-arm-near.toml";
-    let c = cell(path);
-    let (m, procs) = group(path, &c, None);
-    m.wait_until(RUN, "running", |l| all_in(l, &c, "running"))
-        .unwrap_or_else(|e| panic!("{e}: {}", states(&m, &c)));
-    std::thread::sleep(Duration::from_millis(1000));
     // East's base is turned half a turn: this is world (−0.177, +0.177), towards north.
-    m.send(Command::Disturb {
-        arm: armada_protocol::ArmId::new("east").unwrap(),
-        offset: [0.177, -0.177, 0.0],
-        duration: 1.5,
-    })
-    .unwrap();
+    let (c, m, procs) = run_and_push(path, "east", [0.177, -0.177, 0.0]);
     let risk = |l: &Log| {
         c.arms.iter().find_map(|a| {
             l.messages.iter().find_map(|r| match &r.message {

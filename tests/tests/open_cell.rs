@@ -17,6 +17,24 @@ fn at(t0: Instant, seconds: f64) {
     }
 }
 
+/// `armada command leave --arm ARM` to the cell at `endpoint`.
+fn leave(arm: &str, endpoint: &str) -> armada_e2e::Output {
+    run_armada(
+        &[
+            "command",
+            "leave",
+            "--cell",
+            CELL,
+            "--arm",
+            arm,
+            "--connect",
+            endpoint,
+        ],
+        Duration::from_secs(30),
+    )
+    .unwrap()
+}
+
 /// The run's report.
 fn report(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
@@ -62,22 +80,9 @@ fn two_slaves_join_a_running_carry_and_one_leaves_while_the_group_goes_on() {
     at(t0, 4.0);
     let south = Process::agent(CELL, "south", &endpoint, &[]).unwrap();
     at(t0, 6.0);
-    let leave = run_armada(
-        &[
-            "command",
-            "leave",
-            "--cell",
-            CELL,
-            "--arm",
-            "east",
-            "--connect",
-            &endpoint,
-        ],
-        Duration::from_secs(30),
-    )
-    .unwrap();
-    assert_eq!(leave.code(), Some(0), "{leave:?}");
-    assert!(leave.stdout.contains("east: leaving"), "{}", leave.stdout);
+    let left = leave("east", &endpoint);
+    assert_eq!(left.code(), Some(0), "{left:?}");
+    assert!(left.stdout.contains("east: leaving"), "{}", left.stdout);
 
     let (code, out) = launch.finish(Duration::from_secs(90));
     assert_eq!(code, Some(0), "{out}");
@@ -164,22 +169,13 @@ fn joiners_with_another_base_or_no_time_to_catch_are_refused_and_the_group_goes_
     let t0 = Instant::now();
 
     // The master cannot leave.
-    let leave = run_armada(
-        &[
-            "command",
-            "leave",
-            "--cell",
-            CELL,
-            "--arm",
-            "m",
-            "--connect",
-            &endpoint,
-        ],
-        Duration::from_secs(30),
-    )
-    .unwrap();
-    assert_eq!(leave.code(), Some(2), "{leave:?}");
-    assert!(leave.stderr.contains("is the master"), "{}", leave.stderr);
+    let refused = leave("m", &endpoint);
+    assert_eq!(refused.code(), Some(2), "{refused:?}");
+    assert!(
+        refused.stderr.contains("is the master"),
+        "{}",
+        refused.stderr
+    );
 
     at(t0, 2.0);
     let north = Process::agent(moved.to_str().unwrap(), "north", &endpoint, &[]).unwrap();

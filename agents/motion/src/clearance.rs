@@ -121,6 +121,19 @@ fn allowed(cell: &Cell, i: usize, j: usize) -> Vec<bool> {
     out
 }
 
+/// Places `arm`'s bodies in the world at joints `q` into `world` (`scratch`: their poses in
+/// the arm's base).
+fn place(
+    arm: &crate::cell::Arm,
+    q: &[f64],
+    scratch: &mut Vec<Isometry3<f64>>,
+    world: &mut Vec<Isometry3<f64>>,
+) {
+    arm.collision.poses(arm.chain(), q, scratch);
+    world.clear();
+    world.extend(scratch.iter().map(|x| arm.base * x));
+}
+
 /// Each body's bounding radius, by part.
 fn radii(cell: &Cell, parts: usize) -> Vec<Vec<f64>> {
     (0..parts)
@@ -181,16 +194,7 @@ impl Clearance {
         if self.pairs.is_empty() {
             return Ok(());
         }
-        for (i, arm) in cell.arms.iter().enumerate() {
-            if arm.collision.is_empty() {
-                continue;
-            }
-            arm.collision
-                .poses(arm.chain(), joints(i), &mut self.scratch);
-            let w = &mut self.world[i];
-            w.clear();
-            w.extend(self.scratch.iter().map(|p| arm.base * p));
-        }
+        self.place_all(cell, joints);
         for p in &mut self.pairs {
             let (bi, bj) = (bodies(cell, p.i), bodies(cell, p.j));
             for (x, (bx, px)) in bi.iter().zip(&self.world[p.i]).enumerate() {
@@ -227,6 +231,15 @@ impl Clearance {
             }
         }
         Ok(())
+    }
+
+    /// Places every arm's bodies in the world at `joints(i)`.
+    fn place_all<'q>(&mut self, cell: &Cell, joints: impl Fn(usize) -> &'q [f64]) {
+        for (i, arm) in cell.arms.iter().enumerate() {
+            if !arm.collision.is_empty() {
+                place(arm, joints(i), &mut self.scratch, &mut self.world[i]);
+            }
+        }
     }
 
     /// Each checked pair's least distance so far.
@@ -326,7 +339,12 @@ impl Proximity {
             return None;
         }
         let n = cell.arms.len();
-        self.place(cell, self.me, mine);
+        place(
+            &cell.arms[self.me],
+            mine,
+            &mut self.scratch,
+            &mut self.world[self.me],
+        );
         let mut best: Option<(f64, usize, usize, usize)> = None;
         for (p, allowed) in &self.others {
             let p = *p;
@@ -334,11 +352,7 @@ impl Proximity {
                 let Some(q) = peers(p) else {
                     continue;
                 };
-                let arm = &cell.arms[p];
-                arm.collision.poses(arm.chain(), q, &mut self.scratch);
-                let w = &mut self.world[p];
-                w.clear();
-                w.extend(self.scratch.iter().map(|x| arm.base * x));
+                place(&cell.arms[p], q, &mut self.scratch, &mut self.world[p]);
             }
             let (bm, bp) = (bodies(cell, self.me), bodies(cell, p));
             for (x, (bx, px)) in bm.iter().zip(&self.world[self.me]).enumerate() {
@@ -367,15 +381,6 @@ impl Proximity {
             distance,
         })
     }
-
-    /// Places arm `i`'s bodies at joints `q`.
-    fn place(&mut self, cell: &Cell, i: usize, q: &[f64]) {
-        let arm = &cell.arms[i];
-        arm.collision.poses(arm.chain(), q, &mut self.scratch);
-        let w = &mut self.world[i];
-        w.clear();
-        w.extend(self.scratch.iter().map(|x| arm.base * x));
-    }
 }
 
 /// One checked pair's distance over a plan (for its figure).
@@ -394,16 +399,7 @@ impl Clearance {
     /// order (exact: only bodies whose bounding spheres are further apart than the pair's least
     /// distance at this sample so far are skipped).
     pub fn distances<'q>(&mut self, cell: &Cell, joints: impl Fn(usize) -> &'q [f64]) -> Vec<f64> {
-        for (i, arm) in cell.arms.iter().enumerate() {
-            if arm.collision.is_empty() {
-                continue;
-            }
-            arm.collision
-                .poses(arm.chain(), joints(i), &mut self.scratch);
-            let w = &mut self.world[i];
-            w.clear();
-            w.extend(self.scratch.iter().map(|p| arm.base * p));
-        }
+        self.place_all(cell, joints);
         self.pairs
             .iter()
             .map(|p| {

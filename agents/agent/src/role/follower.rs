@@ -21,6 +21,15 @@ const KEPT_MAX: usize = 4096;
 /// Samples older than this behind the execution time are dropped, ns.
 const KEPT_BEHIND: u64 = 1_000_000_000;
 
+/// Each joint's speed limit of `arm`, rad/s.
+fn velocity_limits(arm: &armada_motion::Arm) -> Vec<f64> {
+    arm.chain()
+        .joints()
+        .iter()
+        .map(|j| j.limits.velocity)
+        .collect()
+}
+
 /// A leader pose at a wall time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Timed {
@@ -425,13 +434,7 @@ impl Follower {
             d0.push(p + guess_v * dt - q[j]);
             v0.push(guess_v - path_v);
         }
-        let velocity: Vec<f64> = arm
-            .chain()
-            .joints()
-            .iter()
-            .map(|j| j.limits.velocity)
-            .collect();
-        let c = CatchUp::new(d0, v0, &velocity, &arm.acceleration, dt);
+        let c = CatchUp::new(d0, v0, &velocity_limits(arm), &arm.acceleration, dt);
         tracing::info!(
             reckoned,
             periods = c.periods(),
@@ -680,12 +683,7 @@ impl Follower {
             .iter()
             .map(|j| (j.limits.lower, j.limits.upper))
             .collect();
-        let velocity: Vec<f64> = arm
-            .chain()
-            .joints()
-            .iter()
-            .map(|j| j.limits.velocity)
-            .collect();
+        let velocity = velocity_limits(arm);
         let limits = crate::join::Limits {
             position: &position,
             velocity: &velocity,
