@@ -552,34 +552,49 @@ pub(crate) fn subscribe(
             _ => None,
         },
     )?);
-    if cell.arms[me].is_master() {
-        // Written by the callback itself: N arms at the control rate must not wake the
-        // control loop N times a period.
+    // Every arm's joint stream, when this agent watches it: the master for each arm's freshness,
+    // the distance monitor for where each arm is. One subscription for both, written by the
+    // callback itself (N arms at the control rate must not wake the control loop N times a
+    // period; the monitor's lock is held for a copy, never across a wait).
+    let seen = cell.arms[me].is_master().then(|| joints_seen.clone());
+    let peers = peer_joints.cloned();
+    if seen.is_some() || peers.is_some() {
         let ids: Vec<ArmId> = cell.arms.iter().map(|a| a.id.clone()).collect();
-        let seen = joints_seen.clone();
         let bad_joints = bad.clone();
         subs.push(
             session
                 .declare_subscriber(key::all_arms(cell_name, Stream::Joints))
                 .callback(move |sample| {
                     let received = unix_nanos();
-                    match armada_protocol::decode(&sample.payload().to_bytes()) {
-                        Ok(Message::JointSample(j)) => {
-                            if let Some(i) = ids.iter().position(|a| *a == j.arm)
-                                && let Some(t) = seen.get(i)
-                            {
-                                t.store(received, Ordering::Relaxed);
-                            }
-                        }
-                        Ok(_) => {}
+                    let j = match armada_protocol::decode(&sample.payload().to_bytes()) {
+                        Ok(Message::JointSample(j)) => j,
+                        Ok(_) => return,
                         Err(_) => {
                             bad_joints.fetch_add(1, Ordering::Relaxed);
+                            return;
                         }
+                    };
+                    let Some(i) = ids.iter().position(|a| *a == j.arm) else {
+                        return;
+                    };
+                    if let Some(t) = seen.as_ref().and_then(|s| s.get(i)) {
+                        t.store(received, Ordering::Relaxed);
+                    }
+                    if let Some(peers) = &peers
+                        && let Ok(mut all) = peers.lock()
+                        && let Some(slot) = all.get_mut(i)
+                        && j.stamp.unix_nanos >= slot.stamp
+                    {
+                        slot.stamp = j.stamp.unix_nanos;
+                        slot.positions.clone_from(&j.positions);
+                        slot.velocities.clone_from(&j.velocities);
                     }
                 })
                 .wait()
                 .map_err(zenoh_err("declaring a subscriber"))?,
         );
+    }
+    if cell.arms[me].is_master() {
         subs.push(sub(
             key::all_arms(cell_name, Stream::Speed),
             wake.clone(),
@@ -588,38 +603,6 @@ pub(crate) fn subscribe(
                 _ => None,
             },
         )?);
-    }
-    if let Some(peers) = peer_joints {
-        // The distance monitor's view of every arm: the latest joints of each, written by the
-        // callback (a lock held for a copy, never across a wait).
-        let ids: Vec<ArmId> = cell.arms.iter().map(|a| a.id.clone()).collect();
-        let peers = peers.clone();
-        let bad_joints = bad.clone();
-        subs.push(
-            session
-                .declare_subscriber(key::all_arms(cell_name, Stream::Joints))
-                .callback(move |sample| {
-                    match armada_protocol::decode(&sample.payload().to_bytes()) {
-                        Ok(Message::JointSample(j)) => {
-                            if let Some(i) = ids.iter().position(|a| *a == j.arm)
-                                && let Ok(mut all) = peers.lock()
-                                && let Some(slot) = all.get_mut(i)
-                                && j.stamp.unix_nanos >= slot.stamp
-                            {
-                                slot.stamp = j.stamp.unix_nanos;
-                                slot.positions.clone_from(&j.positions);
-                                slot.velocities.clone_from(&j.velocities);
-                            }
-                        }
-                        Ok(_) => {}
-                        Err(_) => {
-                            bad_joints.fetch_add(1, Ordering::Relaxed);
-                        }
-                    }
-                })
-                .wait()
-                .map_err(zenoh_err("declaring a subscriber"))?,
-        );
     }
     if cell.arms[me].is_master() && cell.is_live() {
         subs.push(live_targets(
