@@ -262,6 +262,10 @@ pub struct AgentArgs {
     /// Zenoh options.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+    /// Keep only the links given with --connect and those others open to it (Zenoh's gossip
+    /// off): `armada launch` links its agents along the coupling graph this way.
+    #[arg(long)]
+    pub no_gossip: bool,
     /// How long the master waits for every arm to be ready, s.
     #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
     pub start_timeout: f64,
@@ -396,6 +400,15 @@ pub struct LaunchArgs {
     /// Test fault injection: ARM@SECONDS makes that arm's agent crash at that phase time.
     #[arg(long, value_name = "ARM@SECONDS", hide = true, value_parser = parse_crash)]
     pub crash: Option<(String, f64)>,
+    /// Test fault injection: ARM@SECONDS+SECONDS makes that arm's control loop stall once, at
+    /// that phase time, for that long (`armada agent --stall-at/--stall-for`).
+    #[arg(long, value_name = "ARM@SECONDS+SECONDS", hide = true, value_parser = parse_stall)]
+    pub stall: Option<(String, f64, f64)>,
+    /// Link every pair of agents (Zenoh's gossip), instead of each arm only with its leader,
+    /// the master and the arms it checks distances to (see docs/DEPLOYMENT.md). Cells run
+    /// across hosts, and cells with arms that join at any time, are always linked this way.
+    #[arg(long)]
+    pub mesh: bool,
 }
 
 fn parse_crash(s: &str) -> Result<(String, f64), String> {
@@ -404,6 +417,15 @@ fn parse_crash(s: &str) -> Result<(String, f64), String> {
         .parse()
         .map_err(|_| format!("`{at}` is not a number of seconds"))?;
     Ok((arm.to_string(), at))
+}
+
+fn parse_stall(s: &str) -> Result<(String, f64, f64), String> {
+    let (arm, at) = parse_crash(s.split_once('+').ok_or("expected ARM@SECONDS+SECONDS")?.0)?;
+    let length = s.rsplit_once('+').map(|(_, l)| l).unwrap_or_default();
+    let length: f64 = length
+        .parse()
+        .map_err(|_| format!("`{length}` is not a number of seconds"))?;
+    Ok((arm, at, length))
 }
 
 /// `armada report`.

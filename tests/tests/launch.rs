@@ -275,6 +275,71 @@ fn a_crashing_agent_fails_the_launch_after_the_others_hold() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// On one host the launcher links each agent only with the arms it needs (star-four: `r3`
+/// follows `r1`, which with `r4` follows the master `r2`; no arm checks distances). `r4`'s loop
+/// stalls 40 ms (the cell allows 25): it faults `host_stall` and asks the group to hold. `r1` and
+/// `r3` have no link with `r4`: the master relays its hold to them, under its own name, with
+/// `r4`'s reason. Then a 100 ms stall of `r4`.
+#[test]
+fn a_hold_reaches_the_arms_not_linked_with_its_sender_through_the_master() {
+    let _serial = serial();
+    let dir = out_dir("star");
+    let out = run_armada(
+        &[
+            "launch",
+            "tests/cells/star-four.toml",
+            "--out",
+            dir.to_str().unwrap(),
+            "--until",
+            "3.0",
+            "--stall",
+            "r4@1.0+0.04",
+        ],
+        T,
+    )
+    .unwrap();
+    assert_eq!(out.code(), Some(6), "{out:?}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let agents = &report["agents"];
+    assert_eq!(agents["r4"]["code"], "host_stall", "{agents}");
+    assert_eq!(agents["r2"]["outcome"], "held", "{agents}");
+    assert_eq!(agents["r2"]["by"], "r4", "{agents}");
+    for arm in ["r1", "r3"] {
+        let a = &agents[arm];
+        assert_eq!(a["outcome"], "held", "{arm}: {a}");
+        assert_eq!(a["by"], "r2", "{arm}: {a}");
+        let reason = a["reason"].as_str().unwrap();
+        assert!(
+            reason.contains("arm r4 faulted (host_stall)"),
+            "{arm}: {reason}"
+        );
+    }
+
+    // A stall longer than the loop's catch-up bound (10 periods: it skips ahead instead) is a
+    // host stall too, named with its length, not the jump that skipping made.
+    let out = run_armada(
+        &[
+            "launch",
+            "tests/cells/star-four.toml",
+            "--out",
+            dir.to_str().unwrap(),
+            "--until",
+            "3.0",
+            "--stall",
+            "r4@1.0+0.1",
+        ],
+        T,
+    )
+    .unwrap();
+    assert_eq!(out.code(), Some(6), "{out:?}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let r4 = &report["agents"]["r4"];
+    assert_eq!(r4["code"], "host_stall", "{r4}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn one_cell_across_two_machines_with_a_hosts_file() {
     let _serial = serial();

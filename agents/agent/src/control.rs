@@ -579,7 +579,9 @@ pub(crate) fn run(
         };
         if next + far * period_ns < now {
             // Far behind (the process was stopped): skip ahead instead of bursting. Only
-            // periods of the run count as missed (not waiting for the start).
+            // periods of the run count as missed (not waiting for the start). A stall that
+            // long is judged first, as the late tick would have been (skipped, it is not late).
+            on_stall(ctx, role, now - next, next + ctx.lead_ns);
             let skipped = (now - next) / period_ns;
             if ctx.start_at.is_some_and(|s| next + ctx.lead_ns >= s) {
                 ctx.missed += skipped;

@@ -258,9 +258,17 @@ impl Ctx {
         self.preflight.as_ref().map_or(0.0, |p| p.approach)
     }
 
-    /// Whether the arm can start: preflight passed and it stands at its home.
+    /// Whether the arm can start: preflight passed, it stands at its home, and (a follower)
+    /// its leader is in reach: the master sees every arm, but not whether each follower is
+    /// linked with its own leader.
     pub fn ready(&self) -> bool {
-        self.preflight.is_some() && self.homing.is_none()
+        let leader_seen = match &self.arm().role {
+            armada_motion::Role::Slave { leader, .. } => {
+                self.alive.get(*leader).copied().unwrap_or(false)
+            }
+            armada_motion::Role::Master { .. } => true,
+        };
+        self.preflight.is_some() && self.homing.is_none() && leader_seen
     }
 
     /// This arm's planned joints at phase `t` (its approach, then its derived path from the
@@ -346,11 +354,19 @@ impl Ctx {
 
     /// Enter a controlled hold asked by `by` (an arm or a command's issuer), braking along the
     /// path (the role brakes: see [`Ctx::pending_hold`]).
+    ///
+    /// The master relays a hold another arm asked for to the whole group, under its own name
+    /// and with the same reason: where the agents are linked only along the coupling graph
+    /// ([`crate::links`]), an arm's hold reaches the master and the arm's own followers, and
+    /// every other arm through the master. (An operator's hold reaches every arm itself.)
     pub fn hold(&mut self, by: &str, reason: String, local: bool) {
         if let Some(h) = self.group.hold(by, reason.clone(), local) {
             tracing::warn!(by, %reason, local, "holding");
             self.begin_hold(h);
             self.publish_status(true);
+            if self.arm().is_master() && by != self.id.as_str() && self.index_of(by).is_some() {
+                self.command_group(Command::Hold { reason });
+            }
         }
     }
 

@@ -72,9 +72,10 @@ pub use security::{
     write_operator_certificate,
 };
 pub use session::{
-    AGENT_ZENOH_RUNTIME, SECURE_SCHEME, ZenohOptions, free_loopback_endpoint,
+    AGENT_ZENOH_RUNTIME, Mode, SECURE_SCHEME, ZenohOptions, free_loopback_endpoint,
     free_loopback_secure_endpoint,
 };
 pub use stats::{MAX_SAMPLES, RESERVOIR, Samples, Summary};
 pub use telemetry::JOINTS_PERIOD;
 pub use wire::{from_wire_pose, to_wire_pose};
+pub use wiring::links;

@@ -47,9 +47,33 @@ pub struct ZenohOptions {
     /// TLS and access control, for a cell whose security is on (applied on top of everything
     /// else; every endpoint given must then be `quic/`, see [`SECURE_SCHEME`]).
     pub security: Option<SessionSecurity>,
-    /// Run as a Zenoh router (routing for the peers linked to it) instead of a peer.
-    pub router: bool,
+    /// How this session takes part in the cell's network.
+    pub mode: Mode,
+    /// Keep only the links this session opens (`connect`) and accepts: Zenoh's gossip off, so
+    /// no link to every other peer it hears of. `armada launch` links its agents this way, along
+    /// the cell's coupling graph ([`crate::links`]).
+    pub links_only: bool,
+    /// A client: how long its open keeps trying to connect before it fails (none: one try).
+    pub connect_timeout: Option<std::time::Duration>,
 }
+
+/// A session's Zenoh mode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Mode {
+    /// A peer: links to others directly (an agent, a monitor).
+    #[default]
+    Peer,
+    /// A router: routes between its clients and the peers linked to it, and to other routers
+    /// (a cell's hub; it does not route between two of its peers, which are expected to be
+    /// linked to each other).
+    Router,
+    /// A client of one router or peer that routes everything for it (an operator's command).
+    Client,
+}
+
+/// Connection attempts every 0.1 s at first, then at most every 0.5 s (Zenoh's default: 1 s, then
+/// up to 4 s): what a session links to may be a process still starting.
+const QUICK_RETRY: &str = "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2 }";
 
 fn endpoints_json(list: &[String], option: &'static str) -> Result<String, AgentError> {
     for e in list {
@@ -94,12 +118,32 @@ impl ZenohOptions {
         // A peer, unless told to route (a cell's hub) or the configuration file chooses (e.g.
         // `mode: "client"`, an agent linked to a router only).
         let file_mode = self.config.is_some() && config.get_json("mode").is_ok_and(|m| m != "null");
-        if self.router {
-            set(&mut config, "mode", "\"router\"", "--config")?;
-        } else if !file_mode {
-            set(&mut config, "mode", "\"peer\"", "--config")?;
+        match self.mode {
+            Mode::Router => set(&mut config, "mode", "\"router\"", "--config")?,
+            Mode::Client => set(&mut config, "mode", "\"client\"", "--config")?,
+            Mode::Peer if !file_mode => set(&mut config, "mode", "\"peer\"", "--config")?,
+            Mode::Peer => {}
         }
-        let listen = if self.listen.is_empty() && self.config.is_none() {
+        if self.mode == Mode::Client {
+            // Not there yet (a cell still starting): try again for `connect_timeout` before
+            // the open fails.
+            let ms = self.connect_timeout.map_or(0, |d| d.as_millis());
+            set(
+                &mut config,
+                "connect/timeout_ms",
+                &ms.to_string(),
+                "--config",
+            )?;
+            set(&mut config, "connect/retry", QUICK_RETRY, "--config")?;
+        }
+        if self.links_only {
+            set(&mut config, "scouting/gossip/enabled", "false", "--config")?;
+            set(&mut config, "connect/retry", QUICK_RETRY, "--config")?;
+        }
+        // A client listens on nothing: it reaches the cell through what it connects to.
+        let listen = if self.mode == Mode::Client {
+            Vec::new()
+        } else if self.listen.is_empty() && self.config.is_none() {
             let scheme = if self.security.is_some() {
                 SECURE_SCHEME
             } else {

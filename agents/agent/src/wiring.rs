@@ -641,6 +641,48 @@ pub(crate) fn subscribe(
     })
 }
 
+/// Which arms each arm of `cell` must be linked with directly, by index (symmetric, sorted):
+/// what its subscriptions need from others when no gossip links every pair and peers do not
+/// route for each other (`armada launch`'s agents, [`crate::ZenohOptions::links_only`]).
+///
+/// - its leader (the samples it follows) and the master (start, roster, holds, speed and
+///   joints; the master relays every member's hold to the group);
+///   the master is thus linked with every arm;
+/// - every arm the run-time distance monitor checks it against (their joints);
+/// - every arm, in a cell whose arms comply with each other's disturbances (their reports).
+///
+/// What it does not need directly (a sibling's status, liveliness, fault) reaches it through
+/// the master: the master holds the group for any member's fault or loss.
+pub fn links(cell: &Cell) -> Vec<Vec<usize>> {
+    let n = cell.arms.len();
+    let mut linked = vec![vec![false; n]; n];
+    let mut link = |a: usize, b: usize| {
+        if a != b && a < n && b < n {
+            linked[a][b] = true;
+            linked[b][a] = true;
+        }
+    };
+    let comply = cell.disturbance.reaction == armada_motion::Reaction::Comply;
+    for (i, arm) in cell.arms.iter().enumerate() {
+        link(i, cell.master);
+        if let Role::Slave { leader, .. } = &arm.role {
+            link(i, *leader);
+        }
+        for j in armada_motion::clearance::Proximity::new(cell, i).arms(cell) {
+            link(i, j);
+        }
+        if comply {
+            for j in 0..n {
+                link(i, j);
+            }
+        }
+    }
+    linked
+        .into_iter()
+        .map(|row| (0..n).filter(|&j| row[j]).collect())
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use armada_protocol::{ArmId, Command, GroupCommand};

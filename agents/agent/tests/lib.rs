@@ -119,3 +119,26 @@ fn hostile_packets_are_counted_and_dropped_while_the_group_runs() {
     assert!(east.bad_packets <= sent as u64);
     assert!(east.leader_sample_lead_us.is_some());
 }
+
+#[test]
+fn arms_are_linked_with_their_leader_the_master_and_the_arms_they_check_distances_to() {
+    // star-four: r2 the master, r1 and r4 follow it, r3 follows r1; no collision geometry.
+    let cell = armada_motion::Cell::load(cell_path("star-four.toml")).unwrap();
+    let ids: Vec<&str> = cell.arms.iter().map(|a| a.id.as_str()).collect();
+    assert_eq!(ids, ["r2", "r1", "r3", "r4"]);
+    assert_eq!(
+        armada_agent::links(&cell),
+        vec![vec![1, 2, 3], vec![0, 2], vec![0, 1], vec![0]]
+    );
+    // four-arm-near: every arm has geometry within reach of every other, and complies with
+    // the others' disturbances: every pair is linked.
+    let cell = armada_motion::Cell::load(cell_path("four-arm-near.toml")).unwrap();
+    let n = cell.arms.len();
+    for (i, l) in armada_agent::links(&cell).iter().enumerate() {
+        assert_eq!(
+            *l,
+            (0..n).filter(|&j| j != i).collect::<Vec<_>>(),
+            "arm {i}"
+        );
+    }
+}

@@ -330,7 +330,9 @@ fn secured(cell: &Cell, identity: &str, listen: Option<&str>, connect: &[&str]) 
         connect: connect.iter().map(|c| c.to_string()).collect(),
         config: None,
         security: SessionSecurity::of_cell(cell, identity).unwrap(),
-        router: false,
+        mode: Default::default(),
+        links_only: false,
+        connect_timeout: None,
     }
 }
 

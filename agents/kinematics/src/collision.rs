@@ -205,6 +205,30 @@ impl CollisionModel {
         self.bodies.is_empty()
     }
 
+    /// The radius of a sphere about the chain's base origin that holds every body at any joint
+    /// values, m (0 without bodies): an upper bound, the lengths of the joints' offsets added up
+    /// along the chain (a prismatic joint's largest travel too), then the body's offset and
+    /// bounding radius. Two arms whose bases stand farther apart than the sum of their reaches
+    /// can never touch.
+    pub fn reach(&self, chain: &Chain) -> f64 {
+        let mut along = [0.0; crate::MAX_DOF + 1];
+        for (k, j) in chain.joints().iter().enumerate() {
+            let travel = match j.kind {
+                crate::JointKind::Prismatic => j.limits.lower.abs().max(j.limits.upper.abs()),
+                _ => 0.0,
+            };
+            along[k + 1] = along[k] + j.origin.translation.vector.norm() + travel;
+        }
+        self.bodies
+            .iter()
+            .map(|b| {
+                along[b.frame.min(crate::MAX_DOF)]
+                    + b.origin.translation.vector.norm()
+                    + b.shape.bounding_radius()
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// Every body's pose in the chain's base frame at joints `q` (into `out`, which is
     /// cleared). `q` must have `chain.dof()` entries.
     pub fn poses(&self, chain: &Chain, q: &[f64], out: &mut Vec<Isometry3<f64>>) {

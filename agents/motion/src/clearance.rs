@@ -298,13 +298,28 @@ pub struct Proximity {
 
 impl Proximity {
     /// The check of arm `me` of `cell` (empty when the arm has no bodies, nothing else has, or
-    /// the cell's `clearance` is 0).
+    /// the cell's `clearance` is 0). Parts that can never come within the cell's `slowdown`
+    /// (nor `clearance`) of this arm are left out: an arm whose base stands farther from this
+    /// arm's than the two reaches together ([`armada_kinematics::CollisionModel::reach`]), an
+    /// obstacle farther than this arm's reach and its own bounding radius.
     pub fn new(cell: &Cell, me: usize) -> Proximity {
         let n = cell.arms.len();
         let parts = n + cell.obstacles.len();
         let on = cell.clearance > 0.0 && !bodies(cell, me).is_empty();
+        let margin = cell.slowdown.max(cell.clearance);
+        let reach = |i: usize| cell.arms[i].collision.reach(cell.arms[i].chain());
+        let mine = cell.arms[me].base.translation.vector;
+        let within_reach = |p: usize| {
+            let (centre, extent) = if p < n {
+                (cell.arms[p].base.translation.vector, reach(p))
+            } else {
+                let o = &cell.obstacles[p - n].body;
+                (o.origin.translation.vector, o.shape.bounding_radius())
+            };
+            (centre - mine).norm() <= reach(me) + extent + margin
+        };
         let others = (0..parts)
-            .filter(|&p| on && p != me && !bodies(cell, p).is_empty())
+            .filter(|&p| on && p != me && !bodies(cell, p).is_empty() && within_reach(p))
             .map(|p| (p, allowed(cell, me, p)))
             .collect();
         let mut world = vec![Vec::new(); parts];
@@ -323,6 +338,12 @@ impl Proximity {
     /// Whether there is nothing to check.
     pub fn is_empty(&self) -> bool {
         self.others.is_empty()
+    }
+
+    /// The other arms (indices into the cell's arms) this check needs the joints of.
+    pub fn arms(&self, cell: &Cell) -> impl Iterator<Item = usize> + '_ {
+        let n = cell.arms.len();
+        self.others.iter().map(|(p, _)| *p).filter(move |p| *p < n)
     }
 
     /// The nearest approach closer than `within` (m) of this arm at joints `mine` to every other

@@ -378,3 +378,52 @@ fn the_clearance_series_samples_each_pairs_distance_no_closer_than_its_least() {
     let off = pair_with("series-off", "clearance = 0.0", "").unwrap();
     assert!(armada_motion::clearance::series(&off, &plan(&off).unwrap(), 50).is_empty());
 }
+
+#[test]
+fn arms_out_of_each_others_reach_are_not_watched_at_run_time() {
+    use armada_motion::clearance::Proximity;
+    use rand::{Rng, SeedableRng};
+    let near = pair(
+        "reach-near",
+        "{ xyz = [0.0, 1.2, 0.0] }",
+        "[1.0, 0.1, 0.9]",
+        "",
+    );
+    assert_eq!(
+        Proximity::new(&near, 0).arms(&near).collect::<Vec<_>>(),
+        [1]
+    );
+    // The IRB 2600's bound is 2.24 m (its offsets added up, the tool and the bodies' radii):
+    // 5 m apart, two can never come within the slowdown distance of each other.
+    let far = pair(
+        "reach-far",
+        "{ xyz = [0.0, 5.0, 0.0] }",
+        "[1.0, 0.1, 0.9]",
+        "",
+    );
+    assert!(Proximity::new(&far, 0).is_empty());
+    assert!(Proximity::new(&far, 1).is_empty());
+    // The reach is an upper bound of every body's extent at any joint values.
+    let arm = &far.arms[0];
+    let reach = arm.collision.reach(arm.chain());
+    assert!(reach > 1.0 && reach < 3.0, "{reach}");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut poses = Vec::new();
+    for _ in 0..2000 {
+        let q: Vec<f64> = arm
+            .chain()
+            .joints()
+            .iter()
+            .map(|j| rng.random_range(j.limits.lower..=j.limits.upper))
+            .collect();
+        arm.collision.poses(arm.chain(), &q, &mut poses);
+        for (b, p) in arm.collision.bodies().iter().zip(&poses) {
+            let extent = p.translation.vector.norm() + b.shape.bounding_radius();
+            assert!(
+                extent <= reach + 1e-9,
+                "{} at {q:?}: {extent} > {reach}",
+                b.link
+            );
+        }
+    }
+}

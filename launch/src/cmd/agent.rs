@@ -16,7 +16,9 @@ pub fn zenoh_options(z: &ZenohArgs) -> ZenohOptions {
         connect: z.connect.clone(),
         config: z.config.clone(),
         security: None,
-        router: false,
+        mode: Default::default(),
+        links_only: false,
+        connect_timeout: None,
     }
 }
 
@@ -65,6 +67,7 @@ pub fn run(args: &AgentArgs) -> anyhow::Result<()> {
     exec_with_agent_runtime();
     let mut cfg = AgentConfig::new(&args.cell, &args.arm);
     cfg.zenoh = zenoh_options(&args.zenoh);
+    cfg.zenoh.links_only = args.no_gossip;
     cfg.start_timeout = seconds(args.start_timeout, "--start-timeout")?;
     cfg.linger = seconds(args.linger, "--linger")?;
     cfg.until = args.until;

@@ -387,7 +387,7 @@ fn worst(a: Option<Summary>, b: Option<Summary>) -> Option<Summary> {
 /// router`), open until dropped.
 fn router_session(endpoint: &str) -> anyhow::Result<zenoh::Session> {
     let options = armada_agent::ZenohOptions {
-        router: true,
+        mode: armada_agent::Mode::Router,
         ..armada_agent::ZenohOptions::listening(endpoint)
     };
     options

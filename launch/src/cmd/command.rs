@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use armada_agent::{Log, Monitor, unix_nanos};
+use armada_agent::{Log, Monitor, ZenohOptions, unix_nanos};
 use armada_protocol::{ArmState, Command, Stream, key};
 use clap::{Args, ValueEnum};
 
@@ -141,6 +141,47 @@ pub(crate) fn arm_of(
     })
 }
 
+/// The Zenoh options of an operator's short-lived session in `cell`: a Zenoh client of what it
+/// connects to (a launcher's router, or an agent, which routes for it), so that it reaches every
+/// arm however the agents are linked. A peer without `--connect`, where its configuration file
+/// says, and in a secured cell: access control judges each message by the certificate of the
+/// last hop, and the arms accept their peers' statuses and an operator's hold from those peers
+/// and that operator only, not forwarded by a router (secured cells are launched as a mesh).
+fn operator_options(
+    zenoh: &ZenohArgs,
+    cell: &armada_motion::Cell,
+    limit: Duration,
+) -> ZenohOptions {
+    let mut options = zenoh_options(zenoh);
+    if !options.connect.is_empty() && options.config.is_none() && !cell.security.tls {
+        options.mode = armada_agent::Mode::Client;
+        options.connect_timeout = Some(limit);
+    }
+    options
+}
+
+/// Opens the operator's monitor of `key_expr`. A client that reached nothing within its
+/// timeout opens as a peer instead, so that who is not in reach is said as for a peer (and a
+/// cell that comes up meanwhile is still found, by gossip).
+fn open_operator(
+    cell: &armada_motion::Cell,
+    options: &ZenohOptions,
+    key_expr: &str,
+) -> anyhow::Result<Monitor> {
+    match Monitor::open_on(cell.name.as_str(), options, key_expr) {
+        Ok(m) => Ok(m),
+        Err(e) if options.mode == armada_agent::Mode::Client => {
+            tracing::debug!(error = %e, "nothing reached as a client; as a peer");
+            let peer = ZenohOptions {
+                mode: armada_agent::Mode::Peer,
+                ..options.clone()
+            };
+            Ok(Monitor::open_on(cell.name.as_str(), &peer, key_expr)?)
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
 /// Opens a monitor of `arm`'s streams as the operator, and waits (at most `limit`) until the
 /// arm is in reach; if it is not, the error (exit status 7) says that `what` was not sent.
 pub(crate) fn reach_arm(
@@ -152,14 +193,10 @@ pub(crate) fn reach_arm(
     what: &str,
 ) -> anyhow::Result<ArmLink> {
     let id = armada_protocol::ArmId::new(arm.to_string())?;
-    let mut options = zenoh_options(zenoh);
+    let mut options = operator_options(zenoh, cell, limit);
     // A secured cell: the operator's identity (the launcher's certificate by default).
     options.security = operator.security(cell)?;
-    let monitor = Monitor::open_on(
-        cell.name.as_str(),
-        &options,
-        &key::arm_streams(&cell.name, &id),
-    )?;
+    let monitor = open_operator(cell, &options, &key::arm_streams(&cell.name, &id))?;
     let arms = [arm.to_string()];
     if in_reach(&monitor, &arms, limit).is_empty() {
         println!("{arm}: not in reach");
@@ -239,12 +276,12 @@ pub(crate) fn state_words(s: &ArmState) -> String {
 pub fn run(args: &CommandArgs) -> anyhow::Result<()> {
     let cell = armada_motion::Cell::load(&args.cell)?;
     let limit = timeout(args.timeout)?;
-    let mut options = zenoh_options(&args.zenoh);
+    let mut options = operator_options(&args.zenoh, &cell, limit);
     // A secured cell: the operator's identity (the launcher's certificate by default).
     options.security = args.operator.security(&cell)?;
     // Statuses and liveliness are all it needs: no agent sends it its telemetry.
     let statuses = key::all_arms(&cell.name, Stream::Status);
-    let monitor = Monitor::open_on(cell.name.as_str(), &options, &statuses)?;
+    let monitor = open_operator(&cell, &options, &statuses)?;
     let name = args.action.name();
     if args.action == Action::Leave {
         return leave(args, &cell, &monitor, limit);

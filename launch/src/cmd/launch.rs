@@ -89,10 +89,13 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
     let duration = plan.end + plan.approach;
 
     // Which arms run here, and how this launcher is reached.
+    let machines = match &args.hosts {
+        Some(path) => Some(load_hosts(path)?),
+        None => None,
+    };
     let (arms, mut options, agent_listen): (Vec<String>, ZenohOptions, Option<String>) =
-        match (&args.host, &args.hosts) {
-            (Some(host), Some(path)) => {
-                let machines = load_hosts(path)?;
+        match (&args.host, &args.hosts, &machines) {
+            (Some(host), Some(path), Some(machines)) => {
                 let Some(m) = machines.get(host) else {
                     return Err(input(format!(
                         "--host {host}: not in {}; machines: {}",
@@ -117,11 +120,13 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
                     connect: m.connect.clone(),
                     config: args.zenoh.config.clone(),
                     security: None,
-                    router: false,
+                    mode: Default::default(),
+                    links_only: false,
+                    connect_timeout: None,
                 };
                 (arms, opts, m.agents.clone())
             }
-            (None, None) => {
+            (None, None, _) => {
                 let arms = arms_of(&cell);
                 (arms, zenoh_options(&args.zenoh), None)
             }
@@ -149,17 +154,38 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(cell.name.as_str()));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let (monitor, inbox) = if options.listen.is_empty() && options.config.is_none() {
-        let (m, inbox) =
-            Monitor::hub_streaming(cell.name.as_str(), options.security.clone(), INBOX_CAPACITY)?;
-        options.listen = m
-            .endpoint()
-            .map(|e| vec![e.to_string()])
-            .unwrap_or_default();
-        (m, inbox)
-    } else {
-        Monitor::open_streaming(cell.name.as_str(), &options, INBOX_CAPACITY)?
+    // How the agents are linked (docs/DEPLOYMENT.md §2.1): on one host, each arm only with
+    // the arms it needs (`armada_agent::links`: its leader, the master, the arms it checks
+    // distances to) and with the launcher, a Zenoh router that routes for operators' commands.
+    // Across hosts, where arms join at any time (a joiner started by hand finds the others by
+    // gossip), and in a secured cell, every pair of agents is linked.
+    // A secured cell too: its access control judges each message by the last hop's
+    // certificate, and an operator's client behind the router would present the launcher's.
+    // Across hosts, each arm's endpoint must be known to every launcher: a machine's `agents`
+    // endpoint with a port other than 0 is the first of its arms' (see `host_endpoints`).
+    let across = match &machines {
+        Some(m) => host_endpoints(&cell, m),
+        None => None,
     };
+    let star = !args.mesh
+        && (machines.is_none() || across.is_some())
+        && options.security.is_none()
+        && cell.arms.iter().all(|a| a.join == Join::Start);
+    let secure = options.security.is_some();
+    let free_endpoint = || {
+        if secure {
+            armada_agent::free_loopback_secure_endpoint()
+        } else {
+            armada_agent::free_loopback_endpoint()
+        }
+    };
+    if options.listen.is_empty() && options.config.is_none() {
+        options.listen = vec![free_endpoint()?];
+    }
+    if star {
+        options.mode = armada_agent::Mode::Router;
+    }
+    let (monitor, inbox) = Monitor::open_streaming(cell.name.as_str(), &options, INBOX_CAPACITY)?;
     let recorder = RecorderThread::start(&cell, &dir, inbox)?;
     let hub = options
         .listen
@@ -173,6 +199,18 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
         cell.name,
         options.listen.join(", ")
     );
+
+    // Each agent's own endpoint, in a star: it connects to those of the arms it is linked with
+    // that started before it (the others connect to it).
+    let own: BTreeMap<String, String> = match (star, across) {
+        (false, _) => BTreeMap::new(),
+        (true, Some(across)) => across,
+        (true, None) => arms
+            .iter()
+            .map(|a| Ok((a.clone(), free_endpoint()?)))
+            .collect::<anyhow::Result<_>>()?,
+    };
+    let links = armada_agent::links(&cell);
 
     // One process per arm.
     let exe = std::env::current_exe().context("cannot find the armada executable")?;
@@ -189,8 +227,16 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
             "--start-timeout",
             "60",
         ]);
-        if let Some(l) = &agent_listen {
+        if let (Some(l), None) = (&agent_listen, own.get(arm.as_str())) {
             cmd.args(["--listen", l]);
+        }
+        if let (Some(l), Some(i)) = (own.get(arm.as_str()), cell.index_of(arm)) {
+            cmd.args(["--listen", l, "--no-gossip"]);
+            for &j in links.get(i).into_iter().flatten().filter(|&&j| j < i) {
+                if let Some(e) = own.get(cell.arms[j].id.as_str()) {
+                    cmd.args(["--connect", e]);
+                }
+            }
         }
         if let Some(c) = &args.zenoh.config {
             cmd.arg("--zenoh-config").arg(c);
@@ -202,6 +248,16 @@ pub fn launch(args: &LaunchArgs) -> anyhow::Result<()> {
             && crash_arm == arm
         {
             cmd.args(["--crash-at", &at.to_string()]);
+        }
+        if let Some((stall_arm, at, length)) = &args.stall
+            && stall_arm == arm
+        {
+            cmd.args([
+                "--stall-at",
+                &at.to_string(),
+                "--stall-for",
+                &length.to_string(),
+            ]);
         }
         if std::env::var_os("ARMADA_LOG").is_none() {
             cmd.env("ARMADA_LOG", "error");
@@ -477,6 +533,30 @@ impl Progress {
 
 /// The ids of the cell's arms that join at the start, in the cell's order (the others join a
 /// running group when their agents are started: docs/DEPLOYMENT.md).
+/// Every arm's own endpoint in a cell across the machines of a hosts file, when each arm's
+/// machine gives its agents a fixed port (`agents = "tcp/10.0.0.2:7500"`): the machine's arms,
+/// in the cell's order, listen on that port and the ones after it (7500, 7501, ...), so that
+/// every machine's launcher knows where each arm is. `None` (the agents are then linked as a
+/// mesh) if any arm's machine has no `agents` endpoint or one with port 0.
+fn host_endpoints(
+    cell: &Cell,
+    machines: &BTreeMap<String, Machine>,
+) -> Option<BTreeMap<String, String>> {
+    let mut next: BTreeMap<&str, u16> = BTreeMap::new();
+    let mut out = BTreeMap::new();
+    for a in &cell.arms {
+        let name = a.machine.as_deref()?;
+        let agents = machines.get(name)?.agents.as_deref()?;
+        let (host, port) = agents.rsplit_once(':')?;
+        let base: u16 = port.parse().ok().filter(|p| *p != 0)?;
+        let k = next.entry(name).or_insert(0);
+        let port = base.checked_add(*k)?;
+        *k += 1;
+        out.insert(a.id.to_string(), format!("{host}:{port}"));
+    }
+    Some(out)
+}
+
 fn arms_of(cell: &Cell) -> Vec<String> {
     cell.arms
         .iter()
