@@ -340,25 +340,37 @@ fn a_hold_reaches_the_arms_not_linked_with_its_sender_through_the_master() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn one_cell_across_two_machines_with_a_hosts_file() {
-    let _serial = serial();
-    let port = |_: ()| {
-        std::net::TcpListener::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port()
-    };
-    let (left, right) = (port(()), port(()));
-    let dir = out_dir("hosts");
-    std::fs::create_dir_all(&dir).unwrap();
+/// A free loopback TCP port.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Whether an established TCP connection to 127.0.0.1:`port` exists (Linux `/proc/net/tcp`).
+fn connected_to(port: u16) -> bool {
+    let table = std::fs::read_to_string("/proc/net/tcp").unwrap_or_default();
+    table.lines().skip(1).any(|l| {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        f.len() > 3 && f[2] == format!("0100007F:{port:04X}") && f[3] == "01"
+    })
+}
+
+/// `tests/cells/two-machines.toml` (`m` on left, its follower `east` on right) as two
+/// launchers on loopback, each machine's agents at `agents` (`tcp/127.0.0.1:PORT`), in `dir`;
+/// `during` runs while they do. Checks that each ran only its own arm and saw the whole cell.
+fn two_machines(dir: &Path, agents: [&str; 2], during: impl FnOnce()) -> PathBuf {
+    let (left, right) = (free_port(), free_port());
+    std::fs::create_dir_all(dir).unwrap();
     let hosts = dir.join("hosts.toml");
     std::fs::write(
         &hosts,
         format!(
-            "[machine.left]\nlisten = [\"tcp/127.0.0.1:{left}\"]\nagents = \"tcp/127.0.0.1:0\"\nconnect = [\"tcp/127.0.0.1:{right}\"]\n\n\
-             [machine.right]\nlisten = [\"tcp/127.0.0.1:{right}\"]\nagents = \"tcp/127.0.0.1:0\"\nconnect = [\"tcp/127.0.0.1:{left}\"]\n"
+            "[machine.left]\nlisten = [\"tcp/127.0.0.1:{left}\"]\nagents = \"{}\"\nconnect = [\"tcp/127.0.0.1:{right}\"]\n\n\
+             [machine.right]\nlisten = [\"tcp/127.0.0.1:{right}\"]\nagents = \"{}\"\nconnect = [\"tcp/127.0.0.1:{left}\"]\n",
+            agents[0], agents[1]
         ),
     )
     .unwrap();
@@ -385,6 +397,7 @@ fn one_cell_across_two_machines_with_a_hosts_file() {
         })
     };
     let (l, r) = (launch("left"), launch("right"));
+    during();
     let (l, r) = (l.join().unwrap(), r.join().unwrap());
     assert_eq!(l.code(), Some(0), "left: {l:?}");
     assert_eq!(r.code(), Some(0), "right: {r:?}");
@@ -399,6 +412,15 @@ fn one_cell_across_two_machines_with_a_hosts_file() {
         assert_eq!(report["slaves"][0]["arm"], "east");
         assert!(report["slaves"][0]["samples"].as_u64().unwrap() > 150);
     }
+    hosts
+}
+
+/// Across machines whose agents take any port, the agents are linked by gossip (a mesh).
+#[test]
+fn one_cell_across_two_machines_with_a_hosts_file() {
+    let _serial = serial();
+    let dir = out_dir("hosts");
+    let hosts = two_machines(&dir, ["tcp/127.0.0.1:0", "tcp/127.0.0.1:0"], || {});
     // A machine the hosts file does not know is an input error, before anything starts.
     let bad = run_armada(
         &[
@@ -418,6 +440,34 @@ fn one_cell_across_two_machines_with_a_hosts_file() {
         "{}",
         bad.stderr
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Across machines whose agents have fixed ports, each launcher knows every arm's endpoint and
+/// the follower links to its leader on the other machine directly (no gossip); the two
+/// launchers' routers carry the rest between the machines.
+#[test]
+fn across_machines_with_fixed_agent_ports_a_follower_links_to_its_leader_directly() {
+    let _serial = serial();
+    let dir = out_dir("hosts-fixed");
+    let (m_port, east_port) = (free_port(), free_port());
+    let mut linked = false;
+    two_machines(
+        &dir,
+        [
+            &format!("tcp/127.0.0.1:{m_port}"),
+            &format!("tcp/127.0.0.1:{east_port}"),
+        ],
+        || {
+            // `m` (left's first arm) listens on left's port; only `east` connects to it.
+            let until = std::time::Instant::now() + Duration::from_secs(60);
+            while !linked && std::time::Instant::now() < until {
+                linked = connected_to(m_port);
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        },
+    );
+    assert!(linked, "no link to m's own endpoint 127.0.0.1:{m_port}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
