@@ -7,8 +7,10 @@
 //! left out. [`CollisionModel::poses`] places every body for a joint vector, and
 //! [`distance`] measures between two placed bodies with `parry3d-f64`.
 //!
-//! Boxes, cylinders, capsules and spheres are taken exactly. Meshes are refused with an error
-//! naming the link (they are not supported yet).
+//! Boxes, cylinders, capsules and spheres are taken exactly; a mesh (STL or OBJ, with its
+//! `scale`; [`crate::mesh`] resolves `package://` and relative paths) as its convex hull, which
+//! holds it: distances to a hull are never larger than to the mesh. A mesh that cannot be found
+//! or read is an error naming the link and the file.
 //!
 //! ```
 //! use armada_kinematics::{Chain, CollisionModel};
@@ -24,15 +26,17 @@
 
 use std::collections::HashMap;
 use std::f64::consts::FRAC_PI_2;
+use std::path::Path;
+use std::sync::Arc;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape as ParryShape};
+use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, Shape as ParryShape};
 
 use crate::{Chain, KinematicsError, Result};
 
 /// A collision shape, in URDF's conventions (centred on its origin; a cylinder's and a
 /// capsule's axis along z).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// A box of edge lengths `size` (x, y, z), m.
     Box {
@@ -58,16 +62,25 @@ pub enum Shape {
         /// Radius, m.
         radius: f64,
     },
+    /// The convex hull of a mesh's vertices (scaled), in its origin's frame.
+    Hull {
+        /// The vertices of the hull, m.
+        points: Arc<[[f64; 3]]>,
+    },
 }
 
 impl Shape {
     /// The radius of the smallest sphere about the shape's origin that holds it, m.
     pub fn bounding_radius(&self) -> f64 {
-        match *self {
+        match self {
             Shape::Box { size } => 0.5 * (size[0].hypot(size[1])).hypot(size[2]),
             Shape::Cylinder { radius, length } => radius.hypot(0.5 * length),
             Shape::Capsule { radius, length } => radius + 0.5 * length,
-            Shape::Sphere { radius } => radius,
+            Shape::Sphere { radius } => *radius,
+            Shape::Hull { points } => points
+                .iter()
+                .map(|p| Vector3::new(p[0], p[1], p[2]).norm())
+                .fold(0.0, f64::max),
         }
     }
 }
@@ -94,6 +107,7 @@ enum ParryBody {
     Cuboid(Cuboid),
     Cylinder(Cylinder),
     Capsule(Capsule),
+    Hull(Arc<ConvexPolyhedron>),
 }
 
 impl Body {
@@ -108,9 +122,10 @@ impl Body {
     ) -> Result<Body> {
         let link = link.into();
         let shape = checked(&link, shape)?;
+        let parry = parry(&link, &shape)?;
         Ok(Body {
             origin: origin * turn(&shape),
-            parry: parry(&shape),
+            parry,
             link,
             frame,
             shape,
@@ -125,6 +140,7 @@ impl ParryBody {
             ParryBody::Cuboid(s) => s,
             ParryBody::Cylinder(s) => s,
             ParryBody::Capsule(s) => s,
+            ParryBody::Hull(s) => s.as_ref(),
         }
     }
 }
@@ -133,6 +149,8 @@ impl ParryBody {
 #[derive(Debug, Clone, Default)]
 pub struct CollisionModel {
     bodies: Vec<Body>,
+    /// The mesh files its bodies were read from, each once.
+    files: Vec<std::path::PathBuf>,
 }
 
 impl CollisionModel {
@@ -142,8 +160,20 @@ impl CollisionModel {
     }
 
     /// The bodies of the links `chain` moves, read from the URDF text `xml` the chain was
-    /// loaded from.
+    /// loaded from. A mesh is refused (it needs the URDF's path: [`CollisionModel::from_urdf`]).
     pub fn from_urdf_str(xml: &str, chain: &Chain) -> Result<CollisionModel> {
+        CollisionModel::from_urdf(xml, chain, None, &|p| std::fs::read(p))
+    }
+
+    /// The bodies of the links `chain` moves, from the URDF text `xml` read from `urdf` (which
+    /// mesh paths resolve against; `None`: meshes are refused), reading mesh files through
+    /// `read`.
+    pub fn from_urdf(
+        xml: &str,
+        chain: &Chain,
+        urdf: Option<&Path>,
+        read: &dyn Fn(&Path) -> std::io::Result<Vec<u8>>,
+    ) -> Result<CollisionModel> {
         let robot = urdf_rs::read_from_string(xml).map_err(|e| KinematicsError::UrdfParse {
             path: None,
             detail: e.to_string(),
@@ -164,6 +194,7 @@ impl CollisionModel {
             .map(|j| (j.child.link.as_str(), j))
             .collect();
         let mut bodies = Vec::new();
+        let mut files = Vec::new();
         for link in &robot.links {
             if link.collision.is_empty() {
                 continue;
@@ -174,11 +205,16 @@ impl CollisionModel {
             };
             for c in &link.collision {
                 let origin = fixed * pose(&link.name, &c.origin)?;
-                let shape = shape(&link.name, &c.geometry)?;
+                let shape = shape(&link.name, &c.geometry, urdf, read, &mut files)?;
                 bodies.push(Body::new(link.name.clone(), frame, origin, shape)?);
             }
         }
-        Ok(CollisionModel { bodies })
+        Ok(CollisionModel { bodies, files })
+    }
+
+    /// The mesh files the model was read from (resolved paths), each once.
+    pub fn files(&self) -> &[std::path::PathBuf] {
+        &self.files
     }
 
     /// Adds a body of `shape` at `origin` in `chain`'s tip frame (a tool, what it carries),
@@ -270,6 +306,15 @@ fn checked(link: &str, s: Shape) -> Result<Shape> {
         Shape::Sphere { radius } => Shape::Sphere {
             radius: dimension(link, "sphere radius", radius)?,
         },
+        Shape::Hull { points } => {
+            if let Some(p) = points.iter().find(|p| p.iter().any(|x| !x.is_finite())) {
+                return Err(KinematicsError::InvalidCollision {
+                    link: link.to_owned(),
+                    detail: format!("mesh vertex {p:?} is not finite"),
+                });
+            }
+            Shape::Hull { points }
+        }
     })
 }
 
@@ -311,7 +356,13 @@ fn dimension(link: &str, what: &'static str, v: f64) -> Result<f64> {
     }
 }
 
-fn shape(link: &str, g: &urdf_rs::Geometry) -> Result<Shape> {
+fn shape(
+    link: &str,
+    g: &urdf_rs::Geometry,
+    urdf: Option<&Path>,
+    read: &dyn Fn(&Path) -> std::io::Result<Vec<u8>>,
+    files: &mut Vec<std::path::PathBuf>,
+) -> Result<Shape> {
     let s = match g {
         urdf_rs::Geometry::Box { size } => Shape::Box {
             size: [size[0], size[1], size[2]],
@@ -325,22 +376,40 @@ fn shape(link: &str, g: &urdf_rs::Geometry) -> Result<Shape> {
             length: *length,
         },
         urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
-        urdf_rs::Geometry::Mesh { filename, .. } => {
-            return Err(KinematicsError::InvalidCollision {
+        urdf_rs::Geometry::Mesh { filename, scale } => {
+            let Some(urdf) = urdf else {
+                return Err(KinematicsError::Mesh {
+                    link: link.to_owned(),
+                    file: filename.clone(),
+                    detail: "a mesh needs the URDF's path to be found".into(),
+                });
+            };
+            let path = crate::mesh::resolve(link, filename, urdf)?;
+            let bytes = read(&path).map_err(|e| KinematicsError::Mesh {
                 link: link.to_owned(),
-                detail: format!(
-                    "mesh collision geometry ({filename}) is not supported yet: give the link \
-                     boxes, cylinders, capsules or spheres"
-                ),
-            });
+                file: filename.clone(),
+                detail: format!("cannot read {}: {e}", path.display()),
+            })?;
+            if !files.contains(&path) {
+                files.push(path.clone());
+            }
+            let k = scale.map_or([1.0; 3], |s| [s[0], s[1], s[2]]);
+            let points: Vec<[f64; 3]> = crate::mesh::vertices(link, filename, &path, &bytes)?
+                .into_iter()
+                .map(|p| [p[0] * k[0], p[1] * k[1], p[2] * k[2]])
+                .collect();
+            Shape::Hull {
+                points: points.into(),
+            }
         }
     };
     checked(link, s)
 }
 
-/// parry's shape for `s`, its axis (if any) along y.
-fn parry(s: &Shape) -> ParryBody {
-    match *s {
+/// parry's shape for `s`, its axis (if any) along y; a hull of points that span no volume is
+/// refused, naming `link`.
+fn parry(link: &str, s: &Shape) -> Result<ParryBody> {
+    Ok(match *s {
         Shape::Box { size } => {
             ParryBody::Cuboid(Cuboid::new(Vector3::new(size[0], size[1], size[2]) * 0.5))
         }
@@ -353,7 +422,23 @@ fn parry(s: &Shape) -> ParryBody {
             radius,
         )),
         Shape::Sphere { radius } => ParryBody::Ball(Ball::new(radius)),
-    }
+        Shape::Hull { ref points } => {
+            let pts: Vec<Point3<f64>> = points
+                .iter()
+                .map(|p| Point3::new(p[0], p[1], p[2]))
+                .collect();
+            let hull = ConvexPolyhedron::from_convex_hull(&pts).ok_or_else(|| {
+                KinematicsError::InvalidCollision {
+                    link: link.to_owned(),
+                    detail: format!(
+                        "the convex hull of its mesh ({} vertices) spans no volume",
+                        pts.len()
+                    ),
+                }
+            })?;
+            ParryBody::Hull(Arc::new(hull))
+        }
+    })
 }
 
 /// The turn from parry's y axis onto URDF's z axis, for the shapes that have an axis.
@@ -465,6 +550,97 @@ mod tests {
         );
     }
 
+    /// A binary STL of the box `half` (half extents) about the origin: 12 triangles.
+    fn box_stl(half: [f32; 3]) -> Vec<u8> {
+        let c = |i: usize| {
+            [
+                if i & 1 == 0 { -half[0] } else { half[0] },
+                if i & 2 == 0 { -half[1] } else { half[1] },
+                if i & 4 == 0 { -half[2] } else { half[2] },
+            ]
+        };
+        let faces = [
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
+        ];
+        let mut b = vec![0u8; 80];
+        b.extend((faces.len() as u32).to_le_bytes());
+        for f in faces {
+            b.extend([0u8; 12]);
+            for v in f {
+                for x in c(v) {
+                    b.extend(x.to_le_bytes());
+                }
+            }
+            b.extend([0u8; 2]);
+        }
+        b
+    }
+
+    #[test]
+    fn a_mesh_is_its_convex_hull_scaled_found_by_package_path_and_listed() {
+        let root = std::env::temp_dir().join(format!("armada-mesh-{}", std::process::id()));
+        let pkg = root.join("my_robot_description");
+        std::fs::create_dir_all(pkg.join("urdf")).unwrap();
+        std::fs::create_dir_all(pkg.join("meshes")).unwrap();
+        std::fs::write(pkg.join("meshes/tip.stl"), box_stl([0.5, 0.5, 0.5])).unwrap();
+        let urdf = pkg.join("urdf/t.urdf");
+        // The tip's sphere becomes a 0.1 m cube (a unit cube scaled by 0.1): package:// found
+        // in the folders above the URDF.
+        let xml = TWO_LINKS.replace(
+            r#"<sphere radius="0.03"/>"#,
+            r#"<mesh filename="package://my_robot_description/meshes/tip.stl" scale="0.1 0.1 0.1"/>"#,
+        );
+        std::fs::write(&urdf, &xml).unwrap();
+        let chain = Chain::from_urdf_str(&xml, Some("base"), Some("tip")).unwrap();
+        let m =
+            CollisionModel::from_urdf(&xml, &chain, Some(&urdf), &|p| std::fs::read(p)).unwrap();
+        assert_eq!(m.files(), [pkg.join("meshes/tip.stl")]);
+        let tip = &m.bodies()[2];
+        assert!((tip.shape.bounding_radius() - 0.05 * 3f64.sqrt()).abs() < 1e-6);
+        // The hull measures as the box it is: a sphere 0.2 m above the cube's top face.
+        let cube = Body::new(
+            "box",
+            0,
+            Isometry3::identity(),
+            Shape::Box { size: [0.1; 3] },
+        )
+        .unwrap();
+        let ball = Body::new(
+            "ball",
+            0,
+            Isometry3::identity(),
+            Shape::Sphere { radius: 0.01 },
+        )
+        .unwrap();
+        let above = Isometry3::translation(0.0, 0.0, 0.25);
+        let d_hull = distance(tip, &Isometry3::identity(), &ball, &above);
+        let d_box = distance(&cube, &Isometry3::identity(), &ball, &above);
+        assert!(
+            (d_hull - 0.19).abs() < 1e-6 && (d_hull - d_box).abs() < 1e-6,
+            "{d_hull} {d_box}"
+        );
+        // A mesh that is not there: an error naming the link and the file.
+        let missing = xml.replace("tip.stl", "gone.stl");
+        let e = CollisionModel::from_urdf(&missing, &chain, Some(&urdf), &|p| std::fs::read(p))
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("`tip`") && e.to_string().contains("gone.stl"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
     #[test]
     fn a_tool_body_rides_on_the_tip() {
         let (chain, mut m) = model();
@@ -505,7 +681,7 @@ mod tests {
             },
             Shape::Sphere { radius: 0.3 },
         ] {
-            let body = Body::new("l", 0, Isometry3::identity(), s).unwrap();
+            let body = Body::new("l", 0, Isometry3::identity(), s.clone()).unwrap();
             let probe = Body::new(
                 "p",
                 0,

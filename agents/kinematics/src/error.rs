@@ -25,6 +25,16 @@ pub enum KinematicsError {
         /// What is wrong with it.
         detail: String,
     },
+    /// A link's collision mesh cannot be found or read.
+    #[error("collision mesh of link `{link}` ({file}): {detail}")]
+    Mesh {
+        /// The link.
+        link: String,
+        /// The mesh's filename as the URDF names it.
+        file: String,
+        /// What is wrong (where it was looked for, why it cannot be read).
+        detail: String,
+    },
     /// The URDF text is not valid URDF XML.
     #[error("invalid URDF{}: {detail}", origin_suffix(.path))]
     UrdfParse {

@@ -38,6 +38,7 @@ mod chain;
 mod collision;
 mod error;
 mod geometry;
+pub mod mesh;
 mod solver;
 mod urdf;
 

@@ -278,16 +278,16 @@ impl Cell {
 
     /// Validates cell text as if read from `path` (URDF paths are relative to its directory).
     pub fn parse(text: &str, path: &Path) -> Result<Cell, MotionError> {
-        Cell::parse_with(text, path, &|p| std::fs::read_to_string(p))
+        Cell::parse_with(text, path, &|p| std::fs::read(p))
     }
 
-    /// Validates cell text as if read from `path`, reading the files it names (URDFs, recorded
-    /// paths; their paths resolved as [`Cell::parse`] does) through `read` — e.g. the copies a
-    /// recorded run carries.
+    /// Validates cell text as if read from `path`, reading the files it names (URDFs, their
+    /// collision meshes, recorded paths; their paths resolved as [`Cell::parse`] does) through
+    /// `read` — e.g. the copies a recorded run carries.
     pub fn parse_with(
         text: &str,
         path: &Path,
-        read: &dyn Fn(&Path) -> std::io::Result<String>,
+        read: &dyn Fn(&Path) -> std::io::Result<Vec<u8>>,
     ) -> Result<Cell, MotionError> {
         let file: CellFile = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
@@ -301,7 +301,8 @@ impl Cell {
         Resolver { text, path, read }.resolve(file)
     }
 
-    /// Every file the cell file names and its loading read: each arm's URDF and each recorded
+    /// Every file the cell file names and its loading read: each arm's URDF, its collision
+    /// meshes, and each recorded
     /// relative path, in cell order, each once (paths as resolved against the cell file's
     /// directory). With [`Cell::file`], what a copy of the cell needs.
     pub fn files(&self) -> Vec<PathBuf> {
@@ -314,7 +315,11 @@ impl Cell {
                 } => Some(path.file().to_path_buf()),
                 _ => None,
             };
-            for f in std::iter::once(a.urdf.clone()).chain(recorded) {
+            let meshes = a.collision.files().iter().cloned();
+            for f in std::iter::once(a.urdf.clone())
+                .chain(meshes)
+                .chain(recorded)
+            {
                 if !files.contains(&f) {
                     files.push(f);
                 }
@@ -384,7 +389,7 @@ struct Resolver<'a> {
     text: &'a str,
     path: &'a Path,
     /// Reads a file the cell names (the file system, or a recording's copies).
-    read: &'a dyn Fn(&Path) -> std::io::Result<String>,
+    read: &'a dyn Fn(&Path) -> std::io::Result<Vec<u8>>,
 }
 
 impl Resolver<'_> {
@@ -617,13 +622,18 @@ impl Resolver<'_> {
             } else {
                 dir.join(urdf_rel)
             };
-            let urdf_text = (self.read)(&urdf).map_err(|e| {
-                self.err(
-                    Some(a.urdf.span().start),
-                    key("urdf"),
-                    format!("cannot read {}: {e}", urdf.display()),
-                )
-            })?;
+            let urdf_text = (self.read)(&urdf)
+                .and_then(|b| {
+                    String::from_utf8(b)
+                        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
+                })
+                .map_err(|e| {
+                    self.err(
+                        Some(a.urdf.span().start),
+                        key("urdf"),
+                        format!("cannot read {}: {e}", urdf.display()),
+                    )
+                })?;
             let chain =
                 Chain::from_urdf_text(&urdf_text, &urdf, a.base_link.as_deref(), a.tip.as_deref())
                     .map_err(|source| MotionError::Robot {
@@ -632,13 +642,13 @@ impl Resolver<'_> {
                         source,
                     })?;
             let mut collision =
-                CollisionModel::from_urdf_str(&urdf_text, &chain).map_err(|source| {
-                    MotionError::Robot {
+                CollisionModel::from_urdf(&urdf_text, &chain, Some(&urdf), self.read).map_err(
+                    |source| MotionError::Robot {
                         file: self.path.to_path_buf(),
                         arm: id.to_string(),
                         source,
-                    }
-                })?;
+                    },
+                )?;
             if let Some(tg) = &a.tool_geometry {
                 for (origin, shape) in self.tool_geometry(tg, &key("tool_geometry"))? {
                     collision

@@ -427,3 +427,53 @@ fn arms_out_of_each_others_reach_are_not_watched_at_run_time() {
         }
     }
 }
+
+#[test]
+fn a_urdf_with_a_collision_mesh_loads_lists_the_mesh_and_names_a_missing_one() {
+    // The IRB 2600 with its last link's disc replaced by an OBJ mesh (a 0.1 m cube) beside it.
+    let dir = std::env::temp_dir().join(format!("armada-motion-{}-mesh", std::process::id()));
+    std::fs::create_dir_all(dir.join("meshes")).unwrap();
+    let mut obj = String::new();
+    for i in 0..8 {
+        let c = |bit: usize| if i & bit == 0 { -0.05 } else { 0.05 };
+        obj.push_str(&format!("v {} {} {}\n", c(1), c(2), c(4)));
+    }
+    std::fs::write(dir.join("meshes/wrist.obj"), obj).unwrap();
+    let urdf = std::fs::read_to_string(robot("abb_irb2600_12_165.urdf"))
+        .unwrap()
+        .replace(
+            r#"<geometry><cylinder radius="0.05" length="0.04"/></geometry>"#,
+            r#"<geometry><mesh filename="meshes/wrist.obj"/></geometry>"#,
+        );
+    assert!(urdf.contains("wrist.obj"));
+    std::fs::write(dir.join("arm.urdf"), &urdf).unwrap();
+    let text = format!(
+        "name = \"mesh\"\nperiod = 0.005\n[[arm]]\nid = \"m\"\nurdf = \"arm.urdf\"\nhome = {HOME}\n\
+         task = [ {{ to = {{ xyz = [1.0, 0.1, 0.9], rpy = [3.141592653589793, 0.0, 0.0] }}, duration = 1.0 }} ]\n"
+    );
+    let cell_path = dir.join("mesh.toml");
+    std::fs::write(&cell_path, &text).unwrap();
+    let cell = Cell::load(&cell_path).unwrap();
+    assert!(cell.files().contains(&dir.join("arm.urdf")));
+    assert!(
+        cell.files().contains(&dir.join("meshes/wrist.obj")),
+        "{:?}",
+        cell.files()
+    );
+    let wrist = cell.arms[0]
+        .collision
+        .bodies()
+        .iter()
+        .find(|b| b.link == "link_6")
+        .unwrap();
+    assert!((wrist.shape.bounding_radius() - 0.05 * 3f64.sqrt()).abs() < 1e-9);
+    preflight(&cell, None).unwrap();
+    // Gone: the error names the arm, the link and the file.
+    std::fs::remove_file(dir.join("meshes/wrist.obj")).unwrap();
+    let e = Cell::load(&cell_path).unwrap_err().to_string();
+    assert!(
+        e.contains("link_6") && e.contains("meshes/wrist.obj"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

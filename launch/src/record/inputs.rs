@@ -20,7 +20,8 @@ pub const COPY_DIR: &str = "cell";
 pub struct Input {
     /// The path as the cell resolved it (cell file as given, the others against its directory).
     pub path: PathBuf,
-    /// MCAP media type: [`CELL_MEDIA_TYPE`], `application/xml` (URDF) or `text/csv`.
+    /// MCAP media type: [`CELL_MEDIA_TYPE`], `application/xml` (URDF), `model/stl` or `model/obj`
+    /// (collision meshes) or `text/csv`.
     pub media_type: &'static str,
     /// The file's content.
     pub data: Vec<u8>,
@@ -37,10 +38,18 @@ pub fn read(cell: &Cell) -> anyhow::Result<Vec<Input>> {
             })?;
             let media_type = if i == 0 {
                 CELL_MEDIA_TYPE
-            } else if path.extension().is_some_and(|e| e == "csv") {
-                "text/csv"
             } else {
-                "application/xml"
+                match path
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .map(str::to_ascii_lowercase)
+                    .as_deref()
+                {
+                    Some("csv") => "text/csv",
+                    Some("stl") => "model/stl",
+                    Some("obj") => "model/obj",
+                    _ => "application/xml",
+                }
             };
             Ok(Input {
                 path,
@@ -132,11 +141,10 @@ pub fn load_cell(
             )));
         }
     };
-    let read = |p: &Path| -> std::io::Result<String> {
+    let read = |p: &Path| -> std::io::Result<Vec<u8>> {
         let key = p.display().to_string();
         match attachments.get(&key) {
-            Some((_, bytes)) => String::from_utf8(bytes.clone())
-                .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e)),
+            Some((_, bytes)) => Ok(bytes.clone()),
             None => Err(std::io::Error::new(
                 std::io::ErrorKind::NotFound,
                 format!("{key} is not among run.mcap's attachments"),

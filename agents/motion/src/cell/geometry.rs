@@ -101,7 +101,7 @@ fn one_shape(
         found.push(Shape::Sphere { radius: *r });
     }
     match found.as_slice() {
-        [one] => Ok(*one),
+        [one] => Ok(one.clone()),
         [] => Err("needs one of `box`, `cylinder`, `capsule`, `sphere`".into()),
         _ => Err("has more than one of `box`, `cylinder`, `capsule`, `sphere`".into()),
     }
