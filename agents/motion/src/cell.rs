@@ -263,6 +263,8 @@ pub struct Cell {
     /// Intended contacts (key `allow`): pairs of `<arm>:<link>` or obstacle ids whose distance
     /// is not checked.
     pub allow: Vec<[String; 2]>,
+    /// The mesh files the cell file names itself (tools' and obstacles' `mesh`), as resolved.
+    pub meshes: Vec<PathBuf>,
 }
 
 impl Cell {
@@ -298,7 +300,13 @@ impl Cell {
                 detail: e.message().to_string(),
             }
         })?;
-        Resolver { text, path, read }.resolve(file)
+        Resolver {
+            text,
+            path,
+            read,
+            meshes: std::sync::Mutex::new(Vec::new()),
+        }
+        .resolve(file)
     }
 
     /// Every file the cell file names and its loading read: each arm's URDF, its collision
@@ -323,6 +331,11 @@ impl Cell {
                 if !files.contains(&f) {
                     files.push(f);
                 }
+            }
+        }
+        for m in &self.meshes {
+            if !files.contains(m) {
+                files.push(m.clone());
             }
         }
         files
@@ -390,6 +403,8 @@ struct Resolver<'a> {
     path: &'a Path,
     /// Reads a file the cell names (the file system, or a recording's copies).
     read: &'a dyn Fn(&Path) -> std::io::Result<Vec<u8>>,
+    /// The mesh files the cell file itself names (tools, obstacles), as read.
+    meshes: std::sync::Mutex<Vec<PathBuf>>,
 }
 
 impl Resolver<'_> {
@@ -945,6 +960,7 @@ impl Resolver<'_> {
             slowdown,
             obstacles,
             allow,
+            meshes: self.meshes.lock().map(|m| m.clone()).unwrap_or_default(),
         })
     }
 }

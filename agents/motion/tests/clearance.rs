@@ -477,3 +477,51 @@ fn a_urdf_with_a_collision_mesh_loads_lists_the_mesh_and_names_a_missing_one() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_obstacle_and_a_tool_may_be_meshes_the_cell_names() {
+    // A unit cube (OBJ) beside the cell file: scaled to 0.2 m it stands where POST's ball does
+    // (its top 0.18 m under the flange at the end); as a 0.04 × 0.04 × 0.2 m tool it is ROD's
+    // bounding box, which reaches into it.
+    let dir = std::env::temp_dir().join(format!("armada-motion-{}-cellmesh", std::process::id()));
+    std::fs::create_dir_all(dir.join("meshes")).unwrap();
+    let mut obj = String::new();
+    for i in 0..8 {
+        let c = |bit: usize| if i & bit == 0 { -0.5 } else { 0.5 };
+        obj.push_str(&format!("v {} {} {}\n", c(1), c(2), c(4)));
+    }
+    std::fs::write(dir.join("meshes/cube.obj"), obj).unwrap();
+    let urdf = robot("abb_irb2600_12_165.urdf");
+    let cell_text = |tool: &str| {
+        format!(
+            "name = \"cellmesh\"\nperiod = 0.005\n\
+             [[obstacle]]\nid = \"block\"\nmesh = {{ file = \"meshes/cube.obj\", scale = [0.2, 0.2, 0.2] }}\npose = {{ xyz = [1.0, 0.1, 0.62] }}\n\
+             [[arm]]\nid = \"m\"\nurdf = \"{urdf}\"\nhome = {HOME}\n{tool}\n\
+             task = [ {{ to = {{ xyz = [1.0, 0.1, 0.9], rpy = [3.141592653589793, 0.0, 0.0] }}, duration = 2.0 }} ]\n"
+        )
+    };
+    let path = dir.join("cellmesh.toml");
+    std::fs::write(&path, cell_text("")).unwrap();
+    let cell = Cell::load(&path).unwrap();
+    assert_eq!(cell.meshes, [dir.join("meshes/cube.obj")]);
+    assert!(cell.files().contains(&dir.join("meshes/cube.obj")));
+    let p = preflight(&cell, None).unwrap();
+    let block = p.clearance.iter().find(|c| c.b == "block").unwrap();
+    // The wrist's sphere bottom at z 0.885 above the cube's top at 0.72.
+    assert!((block.min_distance - 0.165).abs() < 2e-3, "{block:?}");
+    let tool = "tool_geometry = [ { mesh = { file = \"meshes/cube.obj\", scale = [0.04, 0.04, 0.2] }, origin = { xyz = [0.0, 0.0, 0.1] } } ]";
+    std::fs::write(&path, cell_text(tool)).unwrap();
+    let e = preflight(&Cell::load(&path).unwrap(), None).unwrap_err();
+    assert!(
+        e.to_string().contains("(link `tool`) and obstacle `block`"),
+        "{e}"
+    );
+    // A mesh that is not there names the key and the file.
+    std::fs::write(&path, cell_text("").replace("cube.obj", "gone.obj")).unwrap();
+    let e = Cell::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("obstacle \"block\".mesh") && e.contains("gone.obj"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

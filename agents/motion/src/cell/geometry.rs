@@ -15,11 +15,16 @@
 //! id = "table"
 //! box = [1.2, 0.8, 0.05]                          # or cylinder / capsule = { radius, length }, sphere = r
 //! pose = { xyz = [0.6, 0.0, -0.03] }              # in the world
+//!
+//! [[obstacle]]
+//! id = "fixture"
+//! mesh = { file = "meshes/fixture.stl", scale = [0.001, 0.001, 0.001] }  # STL or OBJ, its hull
 //! ```
 //!
-//! Every shape has exactly one of `box`, `cylinder`, `capsule`, `sphere`; cylinders and capsules
-//! run along their frame's z axis, as in URDF. A tool's bodies are named `tool` (in errors and in
-//! `allow`).
+//! Every shape has exactly one of `box`, `cylinder`, `capsule`, `sphere`, `mesh`; cylinders and
+//! capsules run along their frame's z axis, as in URDF. A mesh's `file` is relative to the cell
+//! file (or `file://`, `package://` as in a URDF: `armada_kinematics::mesh`) and counts as its
+//! convex hull. A tool's bodies are named `tool` (in errors and in `allow`).
 
 use armada_kinematics::{Body, Shape};
 use nalgebra::Isometry3;
@@ -40,6 +45,14 @@ pub(super) struct RadiusLength {
     length: f64,
 }
 
+/// A mesh the cell file names: its file and scale.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct MeshFile {
+    file: String,
+    scale: Option<[f64; 3]>,
+}
+
 /// One shape of a tool: its kind and its pose in the tip frame.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,6 +62,7 @@ pub(super) struct ToolShapeFile {
     cylinder: Option<RadiusLength>,
     capsule: Option<RadiusLength>,
     sphere: Option<f64>,
+    mesh: Option<MeshFile>,
     origin: Option<PoseSpec>,
 }
 
@@ -62,6 +76,7 @@ pub(super) struct ObstacleFile {
     cylinder: Option<RadiusLength>,
     capsule: Option<RadiusLength>,
     sphere: Option<f64>,
+    mesh: Option<MeshFile>,
     pose: Option<PoseSpec>,
 }
 
@@ -74,14 +89,16 @@ pub struct Obstacle {
     pub body: Body,
 }
 
-/// The one shape of `cuboid`/`cylinder`/`capsule`/`sphere`, or what is wrong.
+/// The one shape of `cuboid`/`cylinder`/`capsule`/`sphere`/`mesh` (already read), or what is
+/// wrong.
 fn one_shape(
     cuboid: &Option<[f64; 3]>,
     cylinder: &Option<RadiusLength>,
     capsule: &Option<RadiusLength>,
     sphere: &Option<f64>,
+    mesh: Option<Shape>,
 ) -> Result<Shape, String> {
-    let mut found = Vec::new();
+    let mut found: Vec<Shape> = mesh.into_iter().collect();
     if let Some(size) = cuboid {
         found.push(Shape::Box { size: *size });
     }
@@ -102,12 +119,52 @@ fn one_shape(
     }
     match found.as_slice() {
         [one] => Ok(one.clone()),
-        [] => Err("needs one of `box`, `cylinder`, `capsule`, `sphere`".into()),
-        _ => Err("has more than one of `box`, `cylinder`, `capsule`, `sphere`".into()),
+        [] => Err("needs one of `box`, `cylinder`, `capsule`, `sphere`, `mesh`".into()),
+        _ => Err("has more than one of `box`, `cylinder`, `capsule`, `sphere`, `mesh`".into()),
     }
 }
 
 impl Resolver<'_> {
+    /// The hull of the mesh `m` the cell names at `key` (its file relative to the cell file),
+    /// read through the resolver and kept in its list of files.
+    fn mesh(
+        &self,
+        m: &Option<MeshFile>,
+        at: Option<usize>,
+        key: &str,
+    ) -> Result<Option<Shape>, MotionError> {
+        let Some(m) = m else {
+            return Ok(None);
+        };
+        let key = format!("{key}.mesh");
+        let err = |e: armada_kinematics::KinematicsError| self.err(at, key.as_str(), e.to_string());
+        let path = armada_kinematics::mesh::resolve(&key, &m.file, self.path).map_err(err)?;
+        let bytes = (self.read)(&path).map_err(|e| {
+            self.err(
+                at,
+                key.as_str(),
+                format!("cannot read {}: {e}", path.display()),
+            )
+        })?;
+        let k = m.scale.unwrap_or([1.0; 3]);
+        if k.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+            return Err(self.err(at, key.as_str(), format!("scale {k:?} must be positive")));
+        }
+        let points: Vec<[f64; 3]> = armada_kinematics::mesh::vertices(&key, &m.file, &path, &bytes)
+            .map_err(err)?
+            .into_iter()
+            .map(|p| [p[0] * k[0], p[1] * k[1], p[2] * k[2]])
+            .collect();
+        if let Ok(mut files) = self.meshes.lock()
+            && !files.contains(&path)
+        {
+            files.push(path);
+        }
+        Ok(Some(Shape::Hull {
+            points: points.into(),
+        }))
+    }
+
     /// An arm's `tool_geometry`: each shape and its pose in the tip frame.
     pub(super) fn tool_geometry(
         &self,
@@ -120,7 +177,8 @@ impl Resolver<'_> {
             .enumerate()
             .map(|(k, s)| {
                 let key = format!("{key}[{k}]");
-                let shape = one_shape(&s.cuboid, &s.cylinder, &s.capsule, &s.sphere)
+                let mesh = self.mesh(&s.mesh, at, &key)?;
+                let shape = one_shape(&s.cuboid, &s.cylinder, &s.capsule, &s.sphere, mesh)
                     .map_err(|d| self.err(at, key.as_str(), d))?;
                 let origin = match &s.origin {
                     Some(p) => self.pose(p, list.span().start, &format!("{key}.origin"))?,
@@ -157,7 +215,8 @@ impl Resolver<'_> {
                     format!("`{id}` is already the id of an arm or another obstacle"),
                 ));
             }
-            let shape = one_shape(&f.cuboid, &f.cylinder, &f.capsule, &f.sphere)
+            let mesh = self.mesh(&f.mesh, at, &key)?;
+            let shape = one_shape(&f.cuboid, &f.cylinder, &f.capsule, &f.sphere, mesh)
                 .map_err(|d| self.err(at, key.as_str(), d))?;
             let pose = match &f.pose {
                 Some(p) => self.pose(p, o.span().start, &format!("{key}.pose"))?,
