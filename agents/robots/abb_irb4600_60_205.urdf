@@ -47,6 +47,15 @@
       the static moment of the rated payload at full reach: 60 kg * 9.81 m/s^2 * 2.05 m
       = 1206.6 N m. armada does not use effort; do not use it for dynamics.
   Visuals are plain cylinders for orientation only (not the real shape).
+  COLLISION (envelopes for armada's clearance checks; estimates, not read from ABB's dimension
+    drawing: check them against 3HAC032885-001's drawings before relying on them)
+    base: a drum r 0.43 m, 0.25 m high, holding the 0.512 x 0.676 m foot in either orientation
+      (half diagonal 0.424 m); turret (link_1): r 0.28 m from z 0.25 to 0.61 m, about the axis 2
+      housing at x 0.175 m; lower arm (link_2): a capsule r 0.15 m along the 0.90 m between axes 2
+      and 3; elbow and axis-3/4 motor housing (link_3): a capsule r 0.16 m across the forearm's
+      root, 0.175 m above axis 3; forearm (link_4): a capsule r 0.11 m over 0.70 m of the 0.96 m
+      to the wrist (its ends' caps reach the elbow and the wrist); wrist (link_5): a sphere
+      r 0.12 m about axis 5; flange (link_6): a disc r 0.07 m.
 -->
 <robot name="abb_irb4600_60_205">
   <material name="abb_graphite_white">
@@ -63,6 +72,10 @@
       <geometry><cylinder radius="0.28" length="0.25"/></geometry>
       <material name="abb_graphite_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.125" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.43" length="0.25"/></geometry>
+    </collision>
   </link>
   <link name="link_1">
     <visual>
@@ -70,6 +83,10 @@
       <geometry><cylinder radius="0.2" length="0.245"/></geometry>
       <material name="abb_graphite_white"/>
     </visual>
+    <collision>
+      <origin xyz="0.07 0 0.43" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.28" length="0.36"/></geometry>
+    </collision>
   </link>
   <link name="link_2">
     <visual>
@@ -77,6 +94,10 @@
       <geometry><cylinder radius="0.11" length="0.9"/></geometry>
       <material name="abb_graphite_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.45" rpy="0 0 0"/>
+      <geometry><capsule radius="0.15" length="0.90"/></geometry>
+    </collision>
   </link>
   <link name="link_3">
     <visual>
@@ -84,6 +105,10 @@
       <geometry><cylinder radius="0.12" length="0.175"/></geometry>
       <material name="abb_graphite_white"/>
     </visual>
+    <collision>
+      <origin xyz="-0.03 0 0.15" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.16" length="0.36"/></geometry>
+    </collision>
   </link>
   <link name="link_4">
     <visual>
@@ -91,6 +116,10 @@
       <geometry><cylinder radius="0.08" length="0.96"/></geometry>
       <material name="abb_graphite_white"/>
     </visual>
+    <collision>
+      <origin xyz="0.48 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.11" length="0.70"/></geometry>
+    </collision>
   </link>
   <link name="link_5">
     <visual>
@@ -98,6 +127,10 @@
       <geometry><cylinder radius="0.07" length="0.14"/></geometry>
       <material name="abb_graphite_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.12"/></geometry>
+    </collision>
   </link>
   <link name="link_6">
     <visual>
@@ -105,6 +138,10 @@
       <geometry><cylinder radius="0.0625" length="0.02"/></geometry>
       <material name="abb_dark_grey"/>
     </visual>
+    <collision>
+      <origin xyz="-0.02 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.07" length="0.04"/></geometry>
+    </collision>
   </link>
   <link name="flange"/>
   <link name="tool0"/>

@@ -59,6 +59,12 @@
   Visuals are plain cylinders for orientation only (not the real shape).
 -->
 <robot name="kuka_kr6_r700_sixx">
+  <!-- COLLISION: envelopes for armada's clearance checks, estimates sized from the OPW lengths
+       above and the 0.32 m square foot (base drum r 0.23 m), not read from KUKA's dimension
+       drawing: check them against it before relying on them. Turret r 0.12 m; lower arm,
+       elbow/A4 housing and forearm capsules r 0.08, 0.075 and 0.06 m (the forearm's up to
+       0.33 m from axis 4, the wrist sphere beyond); wrist sphere r 0.065 m;
+       flange disc r 0.04 m. -->
   <material name="kuka_orange">
     <color rgba="1.0 0.5 0.0 1.0"/>
   </material>
@@ -73,6 +79,10 @@
       <geometry><cylinder radius="0.1" length="0.2"/></geometry>
       <material name="kuka_black"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.23" length="0.20"/></geometry>
+    </collision>
   </link>
   <link name="link_1">
     <visual>
@@ -80,6 +90,10 @@
       <geometry><cylinder radius="0.08" length="0.2"/></geometry>
       <material name="kuka_orange"/>
     </visual>
+    <collision>
+      <origin xyz="0.02 0 0.33" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.12" length="0.26"/></geometry>
+    </collision>
   </link>
   <link name="link_2">
     <visual>
@@ -87,6 +101,10 @@
       <geometry><cylinder radius="0.045" length="0.315"/></geometry>
       <material name="kuka_orange"/>
     </visual>
+    <collision>
+      <origin xyz="0.1575 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.08" length="0.315"/></geometry>
+    </collision>
   </link>
   <link name="link_3">
     <visual>
@@ -94,6 +112,10 @@
       <geometry><cylinder radius="0.05" length="0.035"/></geometry>
       <material name="kuka_orange"/>
     </visual>
+    <collision>
+      <origin xyz="-0.02 0 0.035" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.075" length="0.14"/></geometry>
+    </collision>
   </link>
   <link name="link_4">
     <visual>
@@ -101,6 +123,10 @@
       <geometry><cylinder radius="0.035" length="0.365"/></geometry>
       <material name="kuka_orange"/>
     </visual>
+    <collision>
+      <origin xyz="0.17 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.06" length="0.20"/></geometry>
+    </collision>
   </link>
   <link name="link_5">
     <visual>
@@ -108,6 +134,10 @@
       <geometry><cylinder radius="0.03" length="0.07"/></geometry>
       <material name="kuka_orange"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.065"/></geometry>
+    </collision>
   </link>
   <link name="link_6">
     <visual>
@@ -115,6 +145,10 @@
       <geometry><cylinder radius="0.02" length="0.01"/></geometry>
       <material name="kuka_black"/>
     </visual>
+    <collision>
+      <origin xyz="-0.01 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.04" length="0.02"/></geometry>
+    </collision>
   </link>
   <link name="flange"/>
   <link name="tool0"/>

@@ -48,6 +48,12 @@
   Visuals are plain cylinders for orientation only (not the real shape).
 -->
 <robot name="ur5e">
+  <!-- COLLISION: envelopes for armada's clearance checks, estimates sized from the published
+       UR5e dimensions (base 149 mm across, link offsets as in the joints below) with a few
+       millimetres' margin, not read from Universal Robots' dimension drawing: check them
+       against it before relying on them. Base drum r 0.08 m, 0.09 m high; shoulder r 0.065 m; upper arm a
+       capsule r 0.055 m over its 0.425 m; forearm r 0.05 m over 0.392 m; wrists r 0.05 m;
+       flange disc r 0.04 m. -->
   <material name="ur_grey">
     <color rgba="0.75 0.75 0.75 1.0"/>
   </material>
@@ -63,6 +69,10 @@
       <geometry><cylinder radius="0.075" length="0.09"/></geometry>
       <material name="ur_grey"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.045" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.08" length="0.09"/></geometry>
+    </collision>
   </link>
   <link name="shoulder_link">
     <inertial>
@@ -75,6 +85,10 @@
       <geometry><cylinder radius="0.06" length="0.12"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.065" length="0.15"/></geometry>
+    </collision>
   </link>
   <link name="upper_arm_link">
     <inertial>
@@ -87,6 +101,10 @@
       <geometry><cylinder radius="0.045" length="0.425"/></geometry>
       <material name="ur_grey"/>
     </visual>
+    <collision>
+      <origin xyz="-0.2125 0 0.12" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.055" length="0.425"/></geometry>
+    </collision>
   </link>
   <link name="forearm_link">
     <inertial>
@@ -99,6 +117,10 @@
       <geometry><cylinder radius="0.035" length="0.3922"/></geometry>
       <material name="ur_grey"/>
     </visual>
+    <collision>
+      <origin xyz="-0.1961 0 0.01" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.05" length="0.3922"/></geometry>
+    </collision>
   </link>
   <link name="wrist_1_link">
     <inertial>
@@ -111,6 +133,10 @@
       <geometry><cylinder radius="0.035" length="0.09"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="0.11"/></geometry>
+    </collision>
   </link>
   <link name="wrist_2_link">
     <inertial>
@@ -123,6 +149,10 @@
       <geometry><cylinder radius="0.035" length="0.09"/></geometry>
       <material name="ur_blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="0.11"/></geometry>
+    </collision>
   </link>
   <link name="wrist_3_link">
     <inertial>
@@ -135,6 +165,10 @@
       <geometry><cylinder radius="0.032" length="0.02"/></geometry>
       <material name="ur_grey"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 -0.015" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+    </collision>
   </link>
   <link name="flange"/>
   <link name="tool0"/>

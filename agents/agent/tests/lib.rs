@@ -122,7 +122,7 @@ fn hostile_packets_are_counted_and_dropped_while_the_group_runs() {
 
 #[test]
 fn arms_are_linked_with_their_leader_the_master_and_the_arms_they_check_distances_to() {
-    // star-four: r2 the master, r1 and r4 follow it, r3 follows r1; no collision geometry.
+    // star-four: r2 the master, r1 and r4 follow it, r3 follows r1; distance checks off.
     let cell = armada_motion::Cell::load(cell_path("star-four.toml")).unwrap();
     let ids: Vec<&str> = cell.arms.iter().map(|a| a.id.as_str()).collect();
     assert_eq!(ids, ["r2", "r1", "r3", "r4"]);
