@@ -284,24 +284,29 @@ fn a_crashing_agent_fails_the_launch_after_the_others_hold() {
 fn a_hold_reaches_the_arms_not_linked_with_its_sender_through_the_master() {
     let _serial = serial();
     let dir = out_dir("star");
-    let out = run_armada(
-        &[
-            "launch",
-            "tests/cells/star-four.toml",
-            "--out",
-            dir.to_str().unwrap(),
-            "--until",
-            "3.0",
-            "--stall",
-            "r4@1.0+0.04",
-        ],
-        T,
-    )
-    .unwrap();
-    assert_eq!(out.code(), Some(6), "{out:?}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    let agents = &report["agents"];
+    // star-four launched with `r4`'s loop stalling `stall` (ARM@AT+FOR): its report's agents.
+    let stalled = |stall: &str| {
+        let out = run_armada(
+            &[
+                "launch",
+                "tests/cells/star-four.toml",
+                "--out",
+                dir.to_str().unwrap(),
+                "--until",
+                "3.0",
+                "--stall",
+                stall,
+            ],
+            T,
+        )
+        .unwrap();
+        assert_eq!(out.code(), Some(6), "{out:?}");
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap())
+                .unwrap();
+        report["agents"].clone()
+    };
+    let agents = stalled("r4@1.0+0.04");
     assert_eq!(agents["r4"]["code"], "host_stall", "{agents}");
     assert_eq!(agents["r2"]["outcome"], "held", "{agents}");
     assert_eq!(agents["r2"]["by"], "r4", "{agents}");
@@ -318,24 +323,8 @@ fn a_hold_reaches_the_arms_not_linked_with_its_sender_through_the_master() {
 
     // A stall longer than the loop's catch-up bound (10 periods: it skips ahead instead) is a
     // host stall too, named with its length, not the jump that skipping made.
-    let out = run_armada(
-        &[
-            "launch",
-            "tests/cells/star-four.toml",
-            "--out",
-            dir.to_str().unwrap(),
-            "--until",
-            "3.0",
-            "--stall",
-            "r4@1.0+0.1",
-        ],
-        T,
-    )
-    .unwrap();
-    assert_eq!(out.code(), Some(6), "{out:?}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    let r4 = &report["agents"]["r4"];
+    let agents = stalled("r4@1.0+0.1");
+    let r4 = &agents["r4"];
     assert_eq!(r4["code"], "host_stall", "{r4}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -408,6 +408,12 @@ struct Resolver<'a> {
 }
 
 impl Resolver<'_> {
+    /// A text file the cell names, read through [`Resolver::read`].
+    fn read_text(&self, path: &Path) -> std::io::Result<String> {
+        String::from_utf8((self.read)(path)?)
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
+    }
+
     /// Whether this is the process's first warning about `key` of this file: a process that
     /// loads a cell more than once (the launcher does) says the same thing once.
     fn first_warning(&self, key: &str) -> bool {
@@ -637,18 +643,13 @@ impl Resolver<'_> {
             } else {
                 dir.join(urdf_rel)
             };
-            let urdf_text = (self.read)(&urdf)
-                .and_then(|b| {
-                    String::from_utf8(b)
-                        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
-                })
-                .map_err(|e| {
-                    self.err(
-                        Some(a.urdf.span().start),
-                        key("urdf"),
-                        format!("cannot read {}: {e}", urdf.display()),
-                    )
-                })?;
+            let urdf_text = self.read_text(&urdf).map_err(|e| {
+                self.err(
+                    Some(a.urdf.span().start),
+                    key("urdf"),
+                    format!("cannot read {}: {e}", urdf.display()),
+                )
+            })?;
             let chain =
                 Chain::from_urdf_text(&urdf_text, &urdf, a.base_link.as_deref(), a.tip.as_deref())
                     .map_err(|source| MotionError::Robot {

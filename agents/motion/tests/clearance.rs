@@ -428,17 +428,22 @@ fn arms_out_of_each_others_reach_are_not_watched_at_run_time() {
     }
 }
 
+/// An OBJ of the eight corners of a cube of half-edge `half` about the origin.
+fn cube_obj(half: f64) -> String {
+    (0..8)
+        .map(|i| {
+            let c = |bit: usize| if i & bit == 0 { -half } else { half };
+            format!("v {} {} {}\n", c(1), c(2), c(4))
+        })
+        .collect()
+}
+
 #[test]
 fn a_urdf_with_a_collision_mesh_loads_lists_the_mesh_and_names_a_missing_one() {
     // The IRB 2600 with its last link's disc replaced by an OBJ mesh (a 0.1 m cube) beside it.
     let dir = std::env::temp_dir().join(format!("armada-motion-{}-mesh", std::process::id()));
     std::fs::create_dir_all(dir.join("meshes")).unwrap();
-    let mut obj = String::new();
-    for i in 0..8 {
-        let c = |bit: usize| if i & bit == 0 { -0.05 } else { 0.05 };
-        obj.push_str(&format!("v {} {} {}\n", c(1), c(2), c(4)));
-    }
-    std::fs::write(dir.join("meshes/wrist.obj"), obj).unwrap();
+    std::fs::write(dir.join("meshes/wrist.obj"), cube_obj(0.05)).unwrap();
     let urdf = std::fs::read_to_string(robot("abb_irb2600_12_165.urdf"))
         .unwrap()
         .replace(
@@ -485,12 +490,7 @@ fn an_obstacle_and_a_tool_may_be_meshes_the_cell_names() {
     // bounding box, which reaches into it.
     let dir = std::env::temp_dir().join(format!("armada-motion-{}-cellmesh", std::process::id()));
     std::fs::create_dir_all(dir.join("meshes")).unwrap();
-    let mut obj = String::new();
-    for i in 0..8 {
-        let c = |bit: usize| if i & bit == 0 { -0.5 } else { 0.5 };
-        obj.push_str(&format!("v {} {} {}\n", c(1), c(2), c(4)));
-    }
-    std::fs::write(dir.join("meshes/cube.obj"), obj).unwrap();
+    std::fs::write(dir.join("meshes/cube.obj"), cube_obj(0.5)).unwrap();
     let urdf = robot("abb_irb2600_12_165.urdf");
     let cell_text = |tool: &str| {
         format!(

@@ -118,18 +118,13 @@ impl Resolver<'_> {
                 } else {
                     dir.join(file)
                 };
-                let text = (self.read)(&csv)
-                    .and_then(|b| {
-                        String::from_utf8(b)
-                            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
-                    })
-                    .map_err(|source| {
-                        self.err(
-                            Some(at),
-                            format!("{key}.file"),
-                            format!("cannot read {}: {source}", csv.display()),
-                        )
-                    })?;
+                let text = self.read_text(&csv).map_err(|source| {
+                    self.err(
+                        Some(at),
+                        format!("{key}.file"),
+                        format!("cannot read {}: {source}", csv.display()),
+                    )
+                })?;
                 let path = RecordedPath::parse(&text, &csv)?;
                 Coupling::Recorded {
                     path: Arc::new(path),
