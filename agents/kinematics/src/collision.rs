@@ -384,23 +384,12 @@ fn shape(
                     detail: "a mesh needs the URDF's path to be found".into(),
                 });
             };
-            let path = crate::mesh::resolve(link, filename, urdf)?;
-            let bytes = read(&path).map_err(|e| KinematicsError::Mesh {
-                link: link.to_owned(),
-                file: filename.clone(),
-                detail: format!("cannot read {}: {e}", path.display()),
-            })?;
+            let scale = scale.map(|s| [s[0], s[1], s[2]]);
+            let (hull, path) = crate::mesh::load(link, filename, urdf, scale, read)?;
             if !files.contains(&path) {
-                files.push(path.clone());
+                files.push(path);
             }
-            let k = scale.map_or([1.0; 3], |s| [s[0], s[1], s[2]]);
-            let points: Vec<[f64; 3]> = crate::mesh::vertices(link, filename, &path, &bytes)?
-                .into_iter()
-                .map(|p| [p[0] * k[0], p[1] * k[1], p[2] * k[2]])
-                .collect();
-            Shape::Hull {
-                points: points.into(),
-            }
+            hull
         }
     };
     checked(link, s)

@@ -90,6 +90,39 @@ pub fn resolve(link: &str, filename: &str, urdf: &Path) -> Result<PathBuf> {
     })
 }
 
+/// The mesh `filename` of `link` as a [`crate::Shape::Hull`] of its vertices times `scale`
+/// (finite, non-zero per axis), found from `anchor` (the URDF, or the cell file, that names it;
+/// [`resolve`]) and read through `read`; with the path it was read from.
+pub fn load(
+    link: &str,
+    filename: &str,
+    anchor: &Path,
+    scale: Option<[f64; 3]>,
+    read: &dyn Fn(&Path) -> std::io::Result<Vec<u8>>,
+) -> Result<(crate::Shape, PathBuf)> {
+    let err = |detail: String| KinematicsError::Mesh {
+        link: link.to_owned(),
+        file: filename.to_owned(),
+        detail,
+    };
+    let k = scale.unwrap_or([1.0; 3]);
+    if k.iter().any(|x| !x.is_finite() || *x == 0.0) {
+        return Err(err(format!("scale {k:?} must be finite and not 0")));
+    }
+    let path = resolve(link, filename, anchor)?;
+    let bytes = read(&path).map_err(|e| err(format!("cannot read {}: {e}", path.display())))?;
+    let points: Vec<[f64; 3]> = vertices(link, filename, &path, &bytes)?
+        .into_iter()
+        .map(|p| [p[0] * k[0], p[1] * k[1], p[2] * k[2]])
+        .collect();
+    Ok((
+        crate::Shape::Hull {
+            points: points.into(),
+        },
+        path,
+    ))
+}
+
 /// The vertices of the mesh file `path` (`file` as the URDF names it, for errors), by its
 /// extension: STL (binary or ASCII) or OBJ (Wavefront: its `v` lines).
 pub fn vertices(link: &str, file: &str, path: &Path, bytes: &[u8]) -> Result<Vec<[f64; 3]>> {

@@ -137,32 +137,15 @@ impl Resolver<'_> {
             return Ok(None);
         };
         let key = format!("{key}.mesh");
-        let err = |e: armada_kinematics::KinematicsError| self.err(at, key.as_str(), e.to_string());
-        let path = armada_kinematics::mesh::resolve(&key, &m.file, self.path).map_err(err)?;
-        let bytes = (self.read)(&path).map_err(|e| {
-            self.err(
-                at,
-                key.as_str(),
-                format!("cannot read {}: {e}", path.display()),
-            )
-        })?;
-        let k = m.scale.unwrap_or([1.0; 3]);
-        if k.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-            return Err(self.err(at, key.as_str(), format!("scale {k:?} must be positive")));
-        }
-        let points: Vec<[f64; 3]> = armada_kinematics::mesh::vertices(&key, &m.file, &path, &bytes)
-            .map_err(err)?
-            .into_iter()
-            .map(|p| [p[0] * k[0], p[1] * k[1], p[2] * k[2]])
-            .collect();
+        let (hull, path) =
+            armada_kinematics::mesh::load(&key, &m.file, self.path, m.scale, self.read)
+                .map_err(|e| self.err(at, key.as_str(), e.to_string()))?;
         if let Ok(mut files) = self.meshes.lock()
             && !files.contains(&path)
         {
             files.push(path);
         }
-        Ok(Some(Shape::Hull {
-            points: points.into(),
-        }))
+        Ok(Some(hull))
     }
 
     /// An arm's `tool_geometry`: each shape and its pose in the tip frame.
